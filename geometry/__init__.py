@@ -1,0 +1,1 @@
+"""The one reference implementation of every geometric operation in LaneMap (numpy only)."""

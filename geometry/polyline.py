@@ -1,0 +1,95 @@
+"""Polylines: resampling by y (with visibility) and by arc length, and distances between them.
+
+A polyline is an ``(N, D)`` array of points, D = 2 or 3, in order along the line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ResampledLane:
+    """A lane sampled at fixed forward distances ``y`` (ego frame, metres)."""
+
+    y: np.ndarray  # (M,)
+    x: np.ndarray  # (M,) lateral position, extrapolated outside the lane's own y range
+    z: np.ndarray  # (M,) height, extrapolated likewise
+    visible: np.ndarray  # (M,) bool: y lies within the lane's y range (widened by the margin)
+
+
+def resample_at_y(points: np.ndarray, y_samples: np.ndarray, margin: float = 0.0) -> ResampledLane:
+    """Sample a lane's x and z at the forward distances ``y_samples``.
+
+    Points are sorted by y first and duplicate y values dropped; x and z are linearly
+    interpolated and linearly extrapolated beyond the ends, as the OpenLane tools do. A sample is
+    visible when ``min_y - margin <= y <= max_y + margin``.
+    """
+    pts = np.asarray(points, dtype=float)
+    ys = np.asarray(y_samples, dtype=float)
+    order = np.argsort(pts[:, 1], kind="stable")
+    pts = pts[order]
+    _, first = np.unique(pts[:, 1], return_index=True)
+    pts = pts[first]
+    if len(pts) < 2:
+        raise ValueError("a lane needs at least two points with distinct y to be resampled")
+    x = _interp_extrapolate(ys, pts[:, 1], pts[:, 0])
+    z = _interp_extrapolate(ys, pts[:, 1], pts[:, 2])
+    visible = (ys >= pts[0, 1] - margin) & (ys <= pts[-1, 1] + margin)
+    return ResampledLane(y=ys, x=x, z=z, visible=visible)
+
+
+def _interp_extrapolate(xq: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    out = np.interp(xq, xp, fp)
+    lo, hi = xq < xp[0], xq > xp[-1]
+    out[lo] = fp[0] + (xq[lo] - xp[0]) * (fp[1] - fp[0]) / (xp[1] - xp[0])
+    out[hi] = fp[-1] + (xq[hi] - xp[-1]) * (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
+    return out
+
+
+def arc_length(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length ``(N,)`` along the polyline, starting at 0."""
+    pts = np.asarray(points, dtype=float)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def resample_by_arc_length(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points every ``spacing`` metres along the polyline, always keeping both end points."""
+    if spacing <= 0:
+        raise ValueError("spacing must be positive")
+    pts = np.asarray(points, dtype=float)
+    s = arc_length(pts)
+    n = max(int(np.floor(s[-1] / spacing)), 1)
+    s_new = np.linspace(0.0, s[-1], n + 1) if s[-1] % spacing < 1e-9 else None
+    if s_new is None:
+        s_new = np.append(np.arange(0.0, s[-1], spacing), s[-1])
+    return np.stack([np.interp(s_new, s, pts[:, d]) for d in range(pts.shape[1])], axis=1)
+
+
+def point_to_polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance ``(N,)`` from each point to the nearest point on the polyline's segments."""
+    p = np.asarray(points, dtype=float)[:, None, :]
+    line = np.asarray(polyline, dtype=float)
+    a, b = line[:-1][None], line[1:][None]
+    ab = b - a
+    denom = np.maximum((ab * ab).sum(-1), 1e-18)
+    t = np.clip(((p - a) * ab).sum(-1) / denom, 0.0, 1.0)
+    nearest = a + t[..., None] * ab
+    return np.sqrt(((p - nearest) ** 2).sum(-1)).min(axis=1)
+
+
+def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric chamfer distance: the mean of the two mean point-to-polyline distances."""
+    return 0.5 * float(
+        point_to_polyline_distance(a, b).mean() + point_to_polyline_distance(b, a).mean()
+    )
+
+
+def hausdorff_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric Hausdorff distance between two polylines (vertex-to-segment)."""
+    return float(
+        max(point_to_polyline_distance(a, b).max(), point_to_polyline_distance(b, a).max())
+    )

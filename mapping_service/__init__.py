@@ -1,0 +1,1 @@
+"""The LaneMap service: API, database, workers, fusion and the ``lanemap`` command."""

@@ -1,0 +1,100 @@
+"""The ``lanemap`` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 480x320, got {text!r}"
+        ) from None
+    if w < 32 or h < 32 or w % 2 or h % 2:
+        raise argparse.ArgumentTypeError("width and height must be even and at least 32 pixels")
+    return w, h
+
+
+def _positive(kind):
+    def parse(text: str):
+        value = kind(text)
+        if value <= 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+        return value
+
+    return parse
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from sim.recorder import SimulationRequest, simulate
+
+    width, height = args.size
+    req = SimulationRequest(
+        out=Path(args.out),
+        preset=args.preset,
+        seed=args.seed,
+        segments=args.segments,
+        vehicles=args.vehicles,
+        frames=args.frames,
+        fps=args.fps,
+        width=width,
+        height=height,
+        workers=args.workers,
+        supersample=args.supersample,
+        depth=args.depth,
+    )
+    with tqdm(
+        total=req.segments * req.frames, unit="frame", desc="simulate", disable=args.quiet
+    ) as bar:
+        try:
+            folders = simulate(req, progress=bar.update)
+        except ValueError as err:
+            print(f"lanemap simulate: {err}", file=sys.stderr)
+            return 2
+    for folder in folders:
+        print(folder)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from sim.presets import PRESETS
+
+    parser = argparse.ArgumentParser(prog="lanemap", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser(
+        "simulate", help="record segments (video + GPS + ground truth) in a synthetic world"
+    )
+    sim.add_argument("--out", required=True, help="output folder")
+    sim.add_argument("--preset", default="rural", choices=sorted(PRESETS))
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--segments", type=_positive(int), default=1)
+    sim.add_argument("--vehicles", type=_positive(int), default=1)
+    sim.add_argument("--frames", type=_positive(int), default=100)
+    sim.add_argument("--fps", type=_positive(float), default=10.0)
+    sim.add_argument("--size", type=_size, default=(480, 320), help="WIDTHxHEIGHT")
+    sim.add_argument("--workers", type=_positive(int), default=2, help="rendering processes")
+    sim.add_argument(
+        "--supersample",
+        type=_positive(int),
+        default=1,
+        help="samples per pixel along each axis (2: 4x supersampling)",
+    )
+    sim.add_argument("--depth", action="store_true", help="also write per-frame depth maps")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The synthetic driving world: roads, cameras, trajectories, GPS, renderer and ground truth."""

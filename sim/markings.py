@@ -1,0 +1,62 @@
+"""Painted lane markings as a function of road coordinates, anti-aliased per pixel."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.cross_section import CrossSection, LaneLine
+
+
+class Markings:
+    def __init__(self, section: CrossSection, seed: int):
+        self.section = section
+        self.lines: list[LaneLine] = [ln for ln in section.lines() if ln.stripes]
+        self.period = section.dash_length + section.gap_length
+        rng = np.random.default_rng(seed)
+        self.phase = {ln.line_id: float(rng.uniform(0.0, self.period)) for ln in self.lines}
+        self.half_width = 0.5 * section.marking_width
+
+    def painted(self, line: LaneLine, s: np.ndarray) -> np.ndarray:
+        """Whether the line's paint covers station ``s`` (always, for a solid line)."""
+        s = np.asarray(s, dtype=float)
+        if not line.stripes:
+            return np.zeros(s.shape, dtype=bool)
+        if not line.dashed:
+            return np.ones(s.shape, dtype=bool)
+        return np.mod(s - self.phase[line.line_id], self.period) < self.section.dash_length
+
+    def coverage(
+        self, s: np.ndarray, t: np.ndarray, footprint_t: np.ndarray, footprint_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Paint coverage in [0, 1] and a yellow-paint mask at road points ``(s, t)``.
+
+        Each stripe's edges are smoothed over the pixel footprint (box-filtered), so thin or
+        distant markings fade instead of flickering.
+        """
+        cov = np.zeros(np.shape(t), dtype=np.float32)
+        yellow = np.zeros(np.shape(t), dtype=bool)
+        fpt = np.maximum(footprint_t, 1e-4)
+        reach = self.half_width + 0.2 + fpt
+        for line in self.lines:
+            near = np.abs(t - line.t) < reach
+            if not near.any():
+                continue
+            tn, fn = t[near], fpt[near]
+            c = np.zeros(tn.shape, dtype=np.float32)
+            for off in line.stripes:
+                d = np.abs(tn - (line.t + off))
+                c = np.maximum(c, np.clip((self.half_width - d) / fn + 0.5, 0.0, 1.0))
+            if line.dashed:
+                fs = np.maximum(footprint_s[near], 1e-3)
+                u = np.mod(s[near] - self.phase[line.line_id], self.period)
+                inside = np.minimum(u, self.section.dash_length - u)
+                inside = np.where(
+                    u > self.section.dash_length,
+                    -np.minimum(u - self.section.dash_length, self.period - u),
+                    inside,
+                )
+                c = c * np.clip(inside / fs + 0.5, 0.0, 1.0)
+            cov[near] = np.maximum(cov[near], c)
+            if line.yellow:
+                yellow[near] |= c > 0
+        return cov, yellow

@@ -1,0 +1,180 @@
+"""Records segments in a world: plans each traversal, renders it (in parallel processes),
+and writes exactly what a vehicle uploads plus the ground truth beside it."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+
+import numpy as np
+
+from sim.gps import record_gps, write_csv, write_gpx
+from sim.ground_mesh import VIEW_RANGE
+from sim.lane_truth import frame_lanes, openlane_json
+from sim.renderer import Lighting, Renderer, random_lighting
+from sim.trajectory import Trajectory, generate_trajectory
+from sim.truth_files import calibration_json, map_geojson, poses_json, write_json
+from sim.vehicle import Vehicle, generate_vehicle
+from sim.video import VideoWriter
+from sim.world import World, generate_world
+
+START = datetime(2026, 6, 1, 8, 0, 0, tzinfo=UTC)
+
+
+@dataclass(frozen=True)
+class SimulationRequest:
+    out: Path
+    preset: str = "rural"
+    seed: int = 0
+    segments: int = 1
+    vehicles: int = 1
+    frames: int = 100
+    fps: float = 10.0
+    width: int = 480
+    height: int = 320
+    workers: int = 2
+    supersample: int = 1
+    depth: bool = False
+
+
+@dataclass(frozen=True)
+class SegmentPlan:
+    segment_id: str
+    vehicle: Vehicle
+    trajectory: Trajectory
+    lighting: Lighting
+    times: np.ndarray
+    noise_seed: int
+    recorded_at: datetime
+
+
+def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
+    vrng = np.random.default_rng(np.random.SeedSequence([req.seed, 0xCA4]))
+    vehicles = [generate_vehicle(vrng, i, req.width, req.height) for i in range(req.vehicles)]
+    duration = req.frames / req.fps
+    travel = duration * world.preset.speed_mps[1] * 1.1 + 10.0
+    length = world.centreline.length
+    if travel + VIEW_RANGE + 20.0 > length:
+        raise ValueError(
+            f"{req.frames} frames at {req.fps} fps need up to {travel:.0f} m of road plus the view "
+            f"range, but the {req.preset} road is {length:.0f} m long: record fewer frames"
+        )
+    plans = []
+    for k in range(req.segments):
+        rng = np.random.default_rng(np.random.SeedSequence([req.seed, 0x5E6, k]))
+        direction = int(rng.choice([-1, 1]))
+        lo, hi = 10.0, length - travel - VIEW_RANGE - 10.0
+        start = rng.uniform(lo, hi)
+        s_start = start if direction > 0 else length - start
+        traj = generate_trajectory(rng, world, duration + 1.0, direction, s_start)
+        plans.append(
+            SegmentPlan(
+                segment_id=f"{req.preset}-s{req.seed}-{k:03d}",
+                vehicle=vehicles[k % len(vehicles)],
+                trajectory=traj,
+                lighting=random_lighting(rng),
+                times=np.arange(req.frames) / req.fps,
+                noise_seed=int(rng.integers(1 << 31)),
+                recorded_at=START + timedelta(hours=3 * k, seconds=int(rng.integers(3600))),
+            )
+        )
+    return plans
+
+
+_state: dict = {}
+
+
+def _init_worker(seed: int, preset: str, supersample: int, plans: list[SegmentPlan]) -> None:
+    world = generate_world(seed, preset)
+    _state.update(world=world, renderer=Renderer(world, supersample), plans=plans)
+
+
+def _render_job(job: tuple[int, int]):
+    seg, k = job
+    world, renderer, plan = _state["world"], _state["renderer"], _state["plans"][seg]
+    time_s = float(plan.times[k])
+    T_cam = plan.trajectory.T_enu_from_ego(time_s) @ plan.vehicle.T_ego_from_cam
+    s_cam = plan.trajectory.station_at(time_s)
+    d = plan.trajectory.direction
+    frame = renderer.render(
+        plan.vehicle.camera, T_cam, time_s, s_cam, d, plan.lighting, plan.noise_seed + k
+    )
+    t_vehicle = float(np.interp(time_s, plan.trajectory.time, plan.trajectory.t))
+    lanes = frame_lanes(world, plan.vehicle.camera, T_cam, s_cam, t_vehicle, d, frame.depth)
+    cal = calibration_json(plan.vehicle, 0.0)
+    truth = openlane_json(
+        lanes, cal["intrinsic"], cal["extrinsic"], f"{plan.segment_id}/{k:06d}.jpg"
+    )
+    return k, frame.rgb, frame.depth, truth
+
+
+def simulate(req: SimulationRequest, progress=None) -> list[Path]:
+    """Writes ``req.out/map.geojson`` and ``req.out/segments/<id>/...``; returns the segment
+    folders. ``progress(n)`` is called with the number of frames just finished."""
+    world = generate_world(req.seed, req.preset)
+    plans = plan_segments(world, req)
+    req.out.mkdir(parents=True, exist_ok=True)
+    write_json(req.out / "map.geojson", map_geojson(world))
+    folders = []
+    ctx = mp.get_context("fork") if req.workers > 1 else None
+    pool = (
+        ctx.Pool(req.workers, _init_worker, (req.seed, req.preset, req.supersample, plans))
+        if ctx
+        else None
+    )
+    if pool is None:
+        _init_worker(req.seed, req.preset, req.supersample, plans)
+    try:
+        for i, plan in enumerate(plans):
+            folders.append(_write_segment(world, req, plan, i, pool, progress))
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    return folders
+
+
+def _write_segment(world, req, plan: SegmentPlan, index: int, pool, progress) -> Path:
+    folder = req.out / "segments" / plan.segment_id
+    (folder / "lanes").mkdir(parents=True, exist_ok=True)
+    if req.depth:
+        (folder / "depth").mkdir(exist_ok=True)
+    jobs = [(index, k) for k in range(len(plan.times))]
+    results = pool.imap(_render_job, jobs, chunksize=2) if pool else map(_render_job, jobs)
+    with VideoWriter(folder / "video.mp4", req.width, req.height, req.fps) as video:
+        for k, rgb, depth, truth in results:
+            video.write(rgb)
+            write_json(folder / "lanes" / f"{k:06d}.json", truth)
+            if req.depth:
+                np.savez_compressed(
+                    folder / "depth" / f"{k:06d}.npz",
+                    depth=np.where(np.isfinite(depth), depth, 0).astype(np.float16),
+                )
+            if progress:
+                progress(1)
+    rng = np.random.default_rng(plan.noise_seed)
+    track = record_gps(
+        rng,
+        plan.vehicle.gps,
+        plan.trajectory,
+        float(plan.times[-1]) + 1e-3,
+        plan.vehicle.height_m,
+        world.enu,
+    )
+    write_csv(track, folder / "gps.csv")
+    write_gpx(track, folder / "gps.gpx", plan.recorded_at, plan.segment_id)
+    write_json(
+        folder / "gps_truth.json",
+        {
+            "t": track.time.tolist(),
+            "true_enu": track.true_enu.tolist(),
+            "outlier": track.outlier.tolist(),
+            "receiver": vars(plan.vehicle.gps),
+            "recorded_at": plan.recorded_at.isoformat(),
+        },
+    )
+    write_json(folder / "calibration.json", calibration_json(plan.vehicle, req.fps))
+    write_json(folder / "poses.json", poses_json(world, plan.trajectory, plan.vehicle, plan.times))
+    return folder

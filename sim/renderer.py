@@ -1,0 +1,155 @@
+"""Renders RGB, metric depth and per-pixel labels of a world from one camera pose.
+
+One geometric model (the triangle meshes) gives the image, the depth and the lane ground
+truth, so they agree exactly. Supersampling renders ``supersample``² samples per pixel and
+averages them in linear light.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geometry.camera import PinholeCamera
+from geometry.transforms import se3_inverse, transform_points
+from sim.ground_mesh import VIEW_RANGE, ground_mesh
+from sim.markings import Markings
+from sim.mesh import Material, concatenate
+from sim.raster import rasterize
+from sim.shading import shade_ground, shade_objects, shade_sky
+from sim.traffic import traffic_mesh
+from sim.world import World
+
+GROUND = (Material.ASPHALT, Material.CURB, Material.VERGE)
+
+
+@dataclass(frozen=True)
+class Lighting:
+    sun: np.ndarray  # (3,) unit vector towards the sun, ENU
+    ambient: float
+    exposure: float  # mean exposure
+    flicker: float  # relative amplitude of the slow exposure drift
+    period_s: float
+    phase: float
+
+    def exposure_at(self, time_s: float) -> float:
+        return self.exposure * (
+            1.0 + self.flicker * np.sin(2 * np.pi * time_s / self.period_s + self.phase)
+        )
+
+
+def random_lighting(rng: np.random.Generator) -> Lighting:
+    az, el = rng.uniform(-np.pi, np.pi), np.radians(rng.uniform(15.0, 65.0))
+    sun = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
+    return Lighting(
+        sun,
+        float(rng.uniform(0.45, 0.65)),
+        float(rng.uniform(0.9, 1.2)),
+        float(rng.uniform(0.0, 0.08)),
+        float(rng.uniform(8.0, 30.0)),
+        float(rng.uniform(0, 2 * np.pi)),
+    )
+
+
+@dataclass
+class RenderedFrame:
+    rgb: np.ndarray  # (H, W, 3) uint8, sRGB
+    depth: np.ndarray  # (H, W) float32, camera z in metres; inf where only sky is seen
+    label: np.ndarray  # (H, W) uint8, sim.mesh.Material
+
+
+class Renderer:
+    def __init__(self, world: World, supersample: int = 2):
+        self.world = world
+        self.supersample = int(supersample)
+        self.markings = Markings(world.section, world.seed)
+        sc = world.scenery
+        self._scenery_centroids = sc.vertices[sc.triangles].mean(axis=1)
+        self._rays: dict[PinholeCamera, np.ndarray] = {}
+
+    def _camera_rays(self, camera: PinholeCamera) -> np.ndarray:
+        if camera not in self._rays:
+            r = camera.rays().reshape(-1, 3)
+            self._rays[camera] = r
+        return self._rays[camera]
+
+    def render(
+        self,
+        camera: PinholeCamera,
+        T_enu_from_cam: np.ndarray,
+        time_s: float,
+        s_camera: float,
+        direction: int,
+        lighting: Lighting,
+        noise_seed: int,
+    ) -> RenderedFrame:
+        w = self.world
+        ss = self.supersample
+        cam = camera.scaled(ss)
+        origin = T_enu_from_cam[:3, 3]
+        forward = T_enu_from_cam[:3, 2]
+        rel = self._scenery_centroids - origin
+        ahead = direction * (w.scenery_station - s_camera)
+        # Only objects beside the meshed stretch of road: elsewhere their ground is not drawn.
+        near = (ahead > -10.0) & (ahead < VIEW_RANGE) & (np.einsum("ij,j->i", rel, forward) > -5.0)
+        mesh = concatenate(
+            [
+                ground_mesh(w, s_camera, direction),
+                w.scenery.subset(near),
+                traffic_mesh(w.traffic, w.centreline, time_s, s_camera, VIEW_RANGE),
+            ]
+        )
+        T_cam_from_enu = se3_inverse(T_enu_from_cam)
+        frags = rasterize(transform_points(T_cam_from_enu, mesh.vertices), mesh.triangles, cam)
+
+        tri = frags.tri.ravel()
+        hit = tri >= 0
+        rays_cam = self._camera_rays(cam)
+        ray_len = np.linalg.norm(rays_cam, axis=1)
+        rays_enu = (rays_cam / ray_len[:, None]) @ T_enu_from_cam[:3, :3].T
+        linear = np.empty((tri.size, 3), np.float32)
+        label = np.zeros(tri.size, np.uint8)
+        linear[~hit] = shade_sky(w, rays_enu[~hit])
+
+        th = tri[hit]
+        b = frags.bary.reshape(-1, 3)[hit]
+        corners = mesh.triangles[th]
+        surf = np.einsum("nk,nkd->nd", b, mesh.surface[corners]).astype(np.float32)
+        normals = mesh.normals[th]
+        ray_h = rays_enu[hit]
+        cos_inc = np.einsum("ij,ij->i", normals, ray_h)
+        normals[cos_inc > 0] *= -1.0
+        cos_inc = np.abs(cos_inc)
+        dist = frags.depth.ravel()[hit] * ray_len[hit]
+        fp = (dist / cam.fx).astype(np.float32)
+        fp_iso = fp / np.sqrt(np.maximum(cos_inc, 0.05)).astype(np.float32)
+        fp_s = fp / np.maximum(cos_inc, 0.02).astype(np.float32)
+        mat = mesh.material[th]
+        ground = np.isin(mat, GROUND)
+        col = np.empty((len(th), 3), np.float32)
+        lab = mat.copy()
+        if ground.any():
+            g = ground
+            col[g], lab[g] = shade_ground(
+                w, self.markings, mat[g], surf[g, 0], surf[g, 1], fp_iso[g], fp_s[g]
+            )
+        if (~ground).any():
+            o = ~ground
+            col[o] = shade_objects(w, mat[o], mesh.colour[th[o]], surf[o, 0], surf[o, 1], fp[o])
+        light = lighting.ambient + (1.0 - lighting.ambient) * np.clip(normals @ lighting.sun, 0, 1)
+        linear[hit] = col * light[:, None].astype(np.float32)
+        label[hit] = lab
+
+        H, W = camera.height, camera.width
+        linear = linear.reshape(H, ss, W, ss, 3).mean(axis=(1, 3))
+        depth = frags.depth.reshape(H, ss, W, ss)
+        # Depth and label are those of the sample nearest the pixel centre.
+        centre = ss // 2
+        depth = depth[:, centre, :, centre]
+        label = label.reshape(H, ss, W, ss)[:, centre, :, centre]
+        rng = np.random.default_rng(noise_seed)
+        srgb = np.power(np.clip(linear * lighting.exposure_at(time_s), 0.0, 1.0), 1.0 / 2.2)
+        srgb = srgb * 255.0 + rng.normal(0.0, 1.2, srgb.shape)
+        rgb = np.clip(np.rint(srgb), 0, 255).astype(np.uint8)
+        return RenderedFrame(rgb, depth.astype(np.float32), label)

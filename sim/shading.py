@@ -1,0 +1,103 @@
+"""Surface appearance: what colour each rendered pixel gets (linear RGB).
+
+All texture lookups use world-fixed surface coordinates; lighting is Lambertian with one sun
+and an ambient term, shared by every surface.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.markings import Markings
+from sim.mesh import Material
+from sim.noise import value_noise
+from sim.world import World
+
+
+def shade_ground(world: World, markings: Markings, material, s, t, fp, fp_s):
+    """Colour ``(N, 3)`` and label ``(N,)`` of road, curb and verge samples."""
+    lk, sec = world.looks, world.section
+    n = len(s)
+    colour = np.empty((n, 3), np.float32)
+    label = material.copy()
+    fine = lk.fine.sample(s, t, fp)
+    coarse = lk.coarse.sample(s * 0.7, t * 1.3, fp)
+
+    road = material == Material.ASPHALT
+    if road.any():
+        sr, tr, fr = s[road], t[road], fp[road]
+        base = np.where(
+            (np.abs(tr) > sec.lanes_per_direction * sec.lane_width)[:, None],
+            lk.shoulder,
+            lk.asphalt,
+        )
+        # Wheel tracks polish the asphalt, the lane centre collects oil.
+        lane_pos = np.mod(tr, sec.lane_width) - 0.5 * sec.lane_width
+        tracks = np.exp(-(((np.abs(lane_pos) - 0.85) / 0.3) ** 2)) * 0.12
+        oil = np.exp(-((lane_pos / 0.35) ** 2)) * 0.10
+        patch = np.clip((coarse[road] - 0.12) * 6.0, 0.0, 1.0) * 0.25
+        shade = 1.0 + 0.9 * fine[road] + tracks - oil - patch
+        col = base * shade[:, None]
+        cov, yellow = markings.coverage(sr, tr, fr, fp_s[road])
+        worn = 1.0 - lk.wear * np.clip(fine[road] * 4.0 + 0.5, 0.0, 1.0)
+        cov = cov * worn
+        paint = np.where(yellow[:, None], lk.yellow, lk.white) * (1.0 + 0.3 * fine[road])[:, None]
+        colour[road] = col + (paint - col) * cov[:, None]
+        lab = label[road]
+        lab[cov > 0.5] = Material.MARKING
+        label[road] = lab
+    curb = material == Material.CURB
+    if curb.any():
+        colour[curb] = lk.curb * (1.0 + 0.8 * fine[curb])[:, None]
+    verge = material == Material.VERGE
+    if verge.any():
+        mix = np.clip(coarse[verge] * 3.0 + 0.5, 0.0, 1.0)[:, None]
+        col = lk.verge + (lk.verge_dry - lk.verge) * mix
+        detail = lk.fine.sample(s[verge] * 0.37, t[verge] * 0.37, fp[verge] * 0.37)
+        colour[verge] = col * (1.0 + 1.4 * detail + 0.6 * fine[verge])[:, None]
+    return colour, label
+
+
+def shade_objects(world: World, material, albedo, u, v, fp):
+    """Colour ``(N, 3)`` of object samples from per-triangle albedo and face coordinates."""
+    lk = world.looks
+    detail = lk.fine.sample(u * 0.5, v * 0.5, fp * 0.5)
+    colour = albedo * (1.0 + 0.6 * detail)[:, None]
+    building = material == Material.BUILDING
+    if building.any():
+        ub, vb = u[building], v[building]
+        window = (
+            (np.mod(ub, 3.0) > 0.9)
+            & (np.mod(ub, 3.0) < 2.1)
+            & (np.mod(vb, 3.2) > 1.0)
+            & (np.mod(vb, 3.2) < 2.3)
+            & (vb > 1.0)
+        )
+        glass = np.array([0.12, 0.15, 0.2], np.float32) * (1.0 + 2.0 * detail[building])[:, None]
+        cb = colour[building]
+        cb[window] = glass[window]
+        colour[building] = cb
+    foliage = material == Material.FOLIAGE
+    if foliage.any():
+        leaves = lk.coarse.sample(u[foliage] * 4.0, v[foliage] * 4.0, fp[foliage] * 4.0)
+        colour[foliage] *= (1.0 + 1.5 * leaves + 0.8 * detail[foliage])[:, None]
+    return colour
+
+
+def shade_sky(world: World, rays_enu: np.ndarray) -> np.ndarray:
+    """Sky and a distant horizon silhouette (both at infinity, so fixed in direction)."""
+    lk = world.looks
+    elevation = np.arcsin(np.clip(rays_enu[:, 2], -1.0, 1.0))
+    azimuth = np.arctan2(rays_enu[:, 1], rays_enu[:, 0])
+    w = np.sqrt(np.clip(elevation / (np.pi / 2), 0.0, 1.0))[:, None]
+    sky = lk.sky_horizon + (lk.sky_zenith - lk.sky_horizon) * w
+    ridge = np.radians(
+        0.4
+        + 2.5 * value_noise(azimuth * 5.0 + 40.0, np.zeros_like(azimuth), 11)
+        + 0.8 * value_noise(azimuth * 23.0 + 40.0, np.zeros_like(azimuth), 12)
+    )
+    hills = elevation < ridge
+    if hills.any():
+        tex = value_noise(azimuth[hills] * 300.0, elevation[hills] * 300.0, 13)
+        sky[hills] = lk.distant_hills * (0.85 + 0.3 * tex)[:, None]
+    return sky

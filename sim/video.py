@@ -1,0 +1,53 @@
+"""H.264 in MP4, written frame by frame the way a dashcam does (PyAV's bundled libx264)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+
+
+class VideoWriter:
+    """Writes RGB frames ``(H, W, 3) uint8`` to an H.264/MP4 file at a constant frame rate."""
+
+    def __init__(self, path: Path, width: int, height: int, fps: float, crf: int = 20):
+        if width % 2 or height % 2:
+            raise ValueError(
+                f"H.264 with 4:2:0 chroma needs an even frame size, got {width}x{height}"
+            )
+        self._container = av.open(str(path), mode="w", format="mp4")
+        self._stream = self._container.add_stream(
+            "libx264", rate=Fraction(fps).limit_denominator(1001)
+        )
+        self._stream.width, self._stream.height = width, height
+        self._stream.pix_fmt = "yuv420p"
+        # One encoder thread and fixed settings: the same frames give the same bytes.
+        self._stream.options = {"crf": str(crf), "preset": "veryfast", "threads": "1"}
+        self._stream.codec_context.thread_count = 1
+
+    def write(self, rgb: np.ndarray) -> None:
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
+        for packet in self._stream.encode(frame):
+            self._container.mux(packet)
+
+    def close(self) -> None:
+        for packet in self._stream.encode():
+            self._container.mux(packet)
+        self._container.close()
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_video(path: Path) -> tuple[np.ndarray, float]:
+    """All frames ``(N, H, W, 3) uint8`` of a video and its frame rate (for tests and tools)."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        fps = float(stream.average_rate)
+        frames = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
+    return np.stack(frames), fps

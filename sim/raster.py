@@ -28,8 +28,13 @@ class Fragments:
     depth: np.ndarray
 
 
-def _pow2_ceil(n: np.ndarray) -> np.ndarray:
-    return (1 << np.ceil(np.log2(np.maximum(n, 1))).astype(np.int64)).astype(np.int64)
+#: Bounding-box sizes that triangles are grouped by. Powers of two: finer buckets waste fewer
+#: tested pixels but cost more in per-group overhead, and measured slower.
+_BUCKETS = 1 << np.arange(16)
+
+
+def _bucket(n: np.ndarray) -> np.ndarray:
+    return _BUCKETS[np.searchsorted(_BUCKETS, np.maximum(n, 1))]
 
 
 def rasterize(vertices_cam: np.ndarray, triangles: np.ndarray, camera: PinholeCamera) -> Fragments:
@@ -60,56 +65,66 @@ def rasterize(vertices_cam: np.ndarray, triangles: np.ndarray, camera: PinholeCa
     y1 = np.clip(y1[idx], 0, H - 1).astype(np.int64)
     tx, ty, tz, area = tx[idx], ty[idx], tz[idx], area[idx]
 
-    gw, gh = _pow2_ceil(x1 - x0 + 1), _pow2_ceil(y1 - y0 + 1)
+    # Barycentric weights and 1/z are affine in screen space: l_i = a_i u + b_i v + c_i.
+    inv_area = 1.0 / area
+    j1, j2 = [1, 2, 0], [2, 0, 1]
+    a = (ty[:, j1] - ty[:, j2]) * inv_area[:, None]
+    b = (tx[:, j2] - tx[:, j1]) * inv_area[:, None]
+    c = (tx[:, j1] * ty[:, j2] - tx[:, j2] * ty[:, j1]) * inv_area[:, None]
+    iz_t = 1.0 / tz
+    coef = np.stack([a, b, c], axis=-1)  # (T, 3 weights, 3 coefficients)
+    coef_iz = (coef * iz_t[:, :, None]).sum(axis=1)  # 1/z as an affine function too
+    coef32 = coef.astype(np.float32)
+    coef_iz32 = coef_iz.astype(np.float32)
+
+    gw, gh = _bucket(x1 - x0 + 1), _bucket(y1 - y0 + 1)
     key = gw * (1 << 20) + gh
-    out_pix, out_iz, out_tri, out_b = [], [], [], []
-    for k in np.unique(key):
-        members = np.nonzero(key == k)[0]
+    order = np.argsort(key, kind="stable")
+    keys, starts = np.unique(key[order], return_index=True)
+    bounds = np.append(starts, len(order))
+    out_pix, out_iz, out_tri, out_w = [], [], [], []
+    for g, k in enumerate(keys):
+        members = order[bounds[g] : bounds[g + 1]]
         bw, bh = int(k >> 20), int(k & ((1 << 20) - 1))
-        oy, ox = np.divmod(np.arange(bw * bh), bw)
+        oy, ox = np.divmod(np.arange(bw * bh, dtype=np.int32), bw)
         step = max(1, _CHUNK // (bw * bh))
         for start in range(0, len(members), step):
             m = members[start : start + step]
-            X = x0[m, None] + ox
-            Y = y0[m, None] + oy
-            inside = (x1[m, None] >= X) & (y1[m, None] >= Y)
-            cx, cy = X + 0.5, Y + 0.5
-            ax, ay = tx[m], ty[m]
-            inv = 1.0 / area[m]
-            # Barycentric weights from the edge functions, normalised by the signed area.
-            l0 = (
-                (ax[:, 1, None] - cx) * (ay[:, 2, None] - cy)
-                - (ax[:, 2, None] - cx) * (ay[:, 1, None] - cy)
-            ) * inv[:, None]
-            l1 = (
-                (ax[:, 2, None] - cx) * (ay[:, 0, None] - cy)
-                - (ax[:, 0, None] - cx) * (ay[:, 2, None] - cy)
-            ) * inv[:, None]
-            l2 = 1.0 - l0 - l1
-            inside &= (l0 >= 0) & (l1 >= 0) & (l2 >= 0)
-            r, c = np.nonzero(inside)
+            X = x0[m, None].astype(np.int32) + ox
+            Y = y0[m, None].astype(np.int32) + oy
+            U = X.astype(np.float32) + np.float32(0.5)
+            V = Y.astype(np.float32) + np.float32(0.5)
+            cm = coef32[m]
+            l0 = cm[:, 0, 0, None] * U + cm[:, 0, 1, None] * V + cm[:, 0, 2, None]
+            l1 = cm[:, 1, 0, None] * U + cm[:, 1, 1, None] * V + cm[:, 1, 2, None]
+            inside = (l0 >= 0) & (l1 >= 0) & (l0 + l1 <= 1)
+            inside &= (x1[m, None] >= X) & (y1[m, None] >= Y)
+            r, col = np.nonzero(inside)
             if not len(r):
                 continue
-            l0, l1, l2 = l0[r, c], l1[r, c], l2[r, c]
-            zz = tz[m][r]
-            w0, w1, w2 = l0 / zz[:, 0], l1 / zz[:, 1], l2 / zz[:, 2]
-            iz = w0 + w1 + w2
-            out_pix.append(Y[r, c] * W + X[r, c])
+            mr = m[r]
+            u, v = U[r, col], V[r, col]
+            ci = coef_iz32[mr]
+            iz = ci[:, 0] * u + ci[:, 1] * v + ci[:, 2]
+            zt = iz_t[mr].astype(np.float32)
+            w0 = l0[r, col] * zt[:, 0] / iz
+            w1 = l1[r, col] * zt[:, 1] / iz
+            out_pix.append(Y[r, col] * W + X[r, col])
             out_iz.append(iz)
-            out_tri.append(idx[m][r])
-            out_b.append(np.stack([w0 / iz, w1 / iz], axis=1))
+            out_tri.append(idx[mr])
+            out_w.append(np.stack([w0, w1], axis=1))
     tri_buf = np.full(H * W, -1, dtype=np.int64)
     bary = np.zeros((H * W, 3), dtype=np.float32)
     depth = np.full(H * W, np.inf, dtype=np.float32)
     if out_pix:
         pix = np.concatenate(out_pix)
         iz = np.concatenate(out_iz)
-        best = np.zeros(H * W)
+        best = np.zeros(H * W, dtype=np.float32)
         np.maximum.at(best, pix, iz)
         win = iz >= best[pix]
         pix, iz = pix[win], iz[win]
         tri_buf[pix] = np.concatenate(out_tri)[win]
-        b = np.concatenate(out_b)[win]
+        b = np.concatenate(out_w)[win]
         bary[pix, 0] = b[:, 0]
         bary[pix, 1] = b[:, 1]
         bary[pix, 2] = 1.0 - b[:, 0] - b[:, 1]

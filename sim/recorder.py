@@ -9,6 +9,7 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sim.gps import record_gps, write_csv, write_gpx
 from sim.ground_mesh import VIEW_RANGE
@@ -86,8 +87,8 @@ def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
 _state: dict = {}
 
 
-def _init_worker(seed: int, preset: str, supersample: int, plans: list[SegmentPlan]) -> None:
-    world = generate_world(seed, preset)
+def _init_worker(world: World, supersample: int, plans: list[SegmentPlan]) -> None:
+    # Forked workers inherit the world and plans from the parent instead of regenerating them.
     _state.update(world=world, renderer=Renderer(world, supersample), plans=plans)
 
 
@@ -113,19 +114,20 @@ def _render_job(job: tuple[int, int]):
 def simulate(req: SimulationRequest, progress=None) -> list[Path]:
     """Writes ``req.out/map.geojson`` and ``req.out/segments/<id>/...``; returns the segment
     folders. ``progress(n)`` is called with the number of frames just finished."""
+    # Parallelism comes from the rendering processes; BLAS threads on top of them would
+    # oversubscribe the cores (measured: 8 instead of 13 frames/s on two cores).
+    with threadpool_limits(limits=1):
+        return _simulate(req, progress)
+
+
+def _simulate(req: SimulationRequest, progress) -> list[Path]:
     world = generate_world(req.seed, req.preset)
     plans = plan_segments(world, req)
     req.out.mkdir(parents=True, exist_ok=True)
     write_json(req.out / "map.geojson", map_geojson(world))
     folders = []
-    ctx = mp.get_context("fork") if req.workers > 1 else None
-    pool = (
-        ctx.Pool(req.workers, _init_worker, (req.seed, req.preset, req.supersample, plans))
-        if ctx
-        else None
-    )
-    if pool is None:
-        _init_worker(req.seed, req.preset, req.supersample, plans)
+    _init_worker(world, req.supersample, plans)
+    pool = mp.get_context("fork").Pool(req.workers) if req.workers > 1 else None
     try:
         for i, plan in enumerate(plans):
             folders.append(_write_segment(world, req, plan, i, pool, progress))

@@ -17,11 +17,16 @@ from sim.ground_mesh import VIEW_RANGE, ground_mesh
 from sim.markings import Markings
 from sim.mesh import Material, concatenate
 from sim.raster import rasterize
-from sim.shading import shade_ground, shade_objects, shade_sky
+from sim.shading import Sky, shade_ground, shade_objects
 from sim.traffic import traffic_mesh
 from sim.world import World
 
 GROUND = (Material.ASPHALT, Material.CURB, Material.VERGE)
+_LUT_SIZE = 4096
+#: Linear light in [0, 1] to 8-bit display values (gamma 2.2), as a table: far cheaper than pow.
+_SRGB_LUT = (np.linspace(0.0, 1.0, _LUT_SIZE, dtype=np.float32) ** (1 / 2.2) * 255.0).astype(
+    np.float32
+)
 
 
 @dataclass(frozen=True)
@@ -64,6 +69,7 @@ class Renderer:
         self.world = world
         self.supersample = int(supersample)
         self.markings = Markings(world.section, world.seed)
+        self.sky = Sky(world)
         sc = world.scenery
         self._scenery_centroids = sc.vertices[sc.triangles].mean(axis=1)
         self._rays: dict[PinholeCamera, np.ndarray] = {}
@@ -110,12 +116,14 @@ class Renderer:
         rays_enu = (rays_cam / ray_len[:, None]) @ T_enu_from_cam[:3, :3].T
         linear = np.empty((tri.size, 3), np.float32)
         label = np.zeros(tri.size, np.uint8)
-        linear[~hit] = shade_sky(w, rays_enu[~hit])
+        linear[~hit] = self.sky.shade(rays_enu[~hit])
 
         th = tri[hit]
         b = frags.bary.reshape(-1, 3)[hit]
         corners = mesh.triangles[th]
-        surf = np.einsum("nk,nkd->nd", b, mesh.surface[corners]).astype(np.float32)
+        sv = mesh.surface.astype(np.float32)
+        surf = (b[:, 0, None] * sv[corners[:, 0]] + b[:, 1, None] * sv[corners[:, 1]]
+                + b[:, 2, None] * sv[corners[:, 2]])
         normals = mesh.normals[th]
         ray_h = rays_enu[hit]
         cos_inc = np.einsum("ij,ij->i", normals, ray_h)
@@ -149,7 +157,8 @@ class Renderer:
         depth = depth[:, centre, :, centre]
         label = label.reshape(H, ss, W, ss)[:, centre, :, centre]
         rng = np.random.default_rng(noise_seed)
-        srgb = np.power(np.clip(linear * lighting.exposure_at(time_s), 0.0, 1.0), 1.0 / 2.2)
-        srgb = srgb * 255.0 + rng.normal(0.0, 1.2, srgb.shape)
+        exposed = np.clip(linear * np.float32(lighting.exposure_at(time_s)), 0.0, 1.0)
+        srgb = _SRGB_LUT[(exposed * (_LUT_SIZE - 1)).astype(np.int32)]
+        srgb += rng.standard_normal(srgb.shape, dtype=np.float32) * np.float32(1.2)
         rgb = np.clip(np.rint(srgb), 0, 255).astype(np.uint8)
         return RenderedFrame(rgb, depth.astype(np.float32), label)

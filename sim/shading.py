@@ -84,20 +84,31 @@ def shade_objects(world: World, material, albedo, u, v, fp):
     return colour
 
 
-def shade_sky(world: World, rays_enu: np.ndarray) -> np.ndarray:
-    """Sky and a distant horizon silhouette (both at infinity, so fixed in direction)."""
-    lk = world.looks
-    elevation = np.arcsin(np.clip(rays_enu[:, 2], -1.0, 1.0))
-    azimuth = np.arctan2(rays_enu[:, 1], rays_enu[:, 0])
-    w = np.sqrt(np.clip(elevation / (np.pi / 2), 0.0, 1.0))[:, None]
-    sky = lk.sky_horizon + (lk.sky_zenith - lk.sky_horizon) * w
-    ridge = np.radians(
-        0.4
-        + 2.5 * value_noise(azimuth * 5.0 + 40.0, np.zeros_like(azimuth), 11)
-        + 0.8 * value_noise(azimuth * 23.0 + 40.0, np.zeros_like(azimuth), 12)
-    )
-    hills = elevation < ridge
-    if hills.any():
-        tex = value_noise(azimuth[hills] * 300.0, elevation[hills] * 300.0, 13)
-        sky[hills] = lk.distant_hills * (0.85 + 0.3 * tex)[:, None]
-    return sky
+class Sky:
+    """Sky gradient and a distant ridge line, both at infinity (so fixed in direction)."""
+
+    RESOLUTION = 4096  # azimuth samples of the ridge line
+
+    def __init__(self, world: World):
+        self.looks = world.looks
+        az = np.linspace(-np.pi, np.pi, self.RESOLUTION, dtype=np.float32)
+        zero = np.zeros_like(az)
+        self.ridge = np.radians(
+            0.4 + 2.5 * value_noise(az * 5.0 + 40.0, zero, world.seed + 11)
+            + 0.8 * value_noise(az * 23.0 + 40.0, zero, world.seed + 12)
+        ).astype(np.float32)
+
+    def shade(self, rays_enu: np.ndarray) -> np.ndarray:
+        lk = self.looks
+        up = np.clip(rays_enu[:, 2], -1.0, 1.0)
+        elevation = np.arcsin(up)
+        azimuth = np.arctan2(rays_enu[:, 1], rays_enu[:, 0])
+        w = np.sqrt(np.clip(elevation / (np.pi / 2), 0.0, 1.0))[:, None]
+        sky = lk.sky_horizon + (lk.sky_zenith - lk.sky_horizon) * w
+        k = ((azimuth + np.pi) * ((self.RESOLUTION - 1) / (2 * np.pi))).astype(np.int32)
+        hills = elevation < self.ridge[k]
+        if hills.any():
+            a, e = azimuth[hills] * 400.0, elevation[hills] * 400.0
+            tex = lk.coarse.sample(a, e, np.full(a.shape, 0.5, np.float32))
+            sky[hills] = lk.distant_hills * (1.0 + 0.8 * tex)[:, None]
+        return sky.astype(np.float32)

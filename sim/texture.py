@@ -40,6 +40,8 @@ class MipTexture:
     """A square tileable scalar texture with ``texel`` metres per texel and a mip pyramid."""
 
     def __init__(self, size: int, texel: float, seed: int, octaves: int = 8, gain: float = 0.55):
+        if size & (size - 1):
+            raise ValueError("texture size must be a power of two")
         base = _tileable_fbm(size, seed, octaves, gain)
         self.texel = float(texel)
         self.levels = [base]
@@ -52,18 +54,22 @@ class MipTexture:
         # gather serves pixels of any level without masks or a modulo on the +1 neighbour.
         padded = [np.pad(t, ((0, 1), (0, 1)), mode="wrap").ravel() for t in self.levels]
         self._flat = np.concatenate(padded).astype(np.float32)
-        self._offset = np.cumsum([0] + [p.size for p in padded[:-1]]).astype(np.int64)
-        self._size = np.array([t.shape[0] for t in self.levels], dtype=np.int64)
+        self._offset = np.cumsum([0] + [p.size for p in padded[:-1]]).astype(np.int32)
+        self._size = np.array([t.shape[0] for t in self.levels], dtype=np.int32)
+        self._inv_scale = np.array(
+            [1.0 / (self.texel * (1 << k)) for k in range(len(self.levels))], np.float32
+        )
 
     def _bilinear(self, level: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         size = self._size[level]
-        inv_scale = (1.0 / self.texel) / np.exp2(level.astype(np.float32))
-        x = u * inv_scale - 0.5
-        y = v * inv_scale - 0.5
+        inv_scale = self._inv_scale[level]
+        x = u * inv_scale - np.float32(0.5)
+        y = v * inv_scale - np.float32(0.5)
         fx, fy = np.floor(x), np.floor(y)
         tx, ty = x - fx, y - fy
-        ix = fx.astype(np.int64) % size
-        iy = fy.astype(np.int64) % size
+        wrap = size - 1  # sizes are powers of two: wrapping is a bit mask
+        ix = fx.astype(np.int32) & wrap
+        iy = fy.astype(np.int32) & wrap
         stride = size + 1
         i00 = self._offset[level] + iy * stride + ix
         flat = self._flat
@@ -79,7 +85,7 @@ class MipTexture:
         fp = np.maximum(np.asarray(footprint, dtype=np.float32), np.float32(1e-6))
         lod = np.clip(np.log2(fp / np.float32(self.texel)), 0.0, len(self.levels) - 1.001)
         lod = np.broadcast_to(lod, u.shape)
-        base = lod.astype(np.int64)
+        base = lod.astype(np.int32)
         frac = lod - base.astype(np.float32)
         lo = self._bilinear(base, u, v)
         hi = self._bilinear(base + 1, u, v)

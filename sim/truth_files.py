@@ -17,7 +17,8 @@ MAP_SPACING = 2.0  # m between the vertices of the map's line strings
 
 
 def write_json(path: Path, data) -> None:
-    path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    # Compact output: json's C encoder only runs without indentation, and it is 10x faster.
+    path.write_text(json.dumps(data, sort_keys=True, separators=(",", ":")) + "\n")
 
 
 def calibration_json(vehicle: Vehicle, fps: float) -> dict:

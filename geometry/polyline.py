@@ -62,10 +62,9 @@ def resample_by_arc_length(points: np.ndarray, spacing: float) -> np.ndarray:
         raise ValueError("spacing must be positive")
     pts = np.asarray(points, dtype=float)
     s = arc_length(pts)
-    n = max(int(np.floor(s[-1] / spacing)), 1)
-    s_new = np.linspace(0.0, s[-1], n + 1) if s[-1] % spacing < 1e-9 else None
-    if s_new is None:
-        s_new = np.append(np.arange(0.0, s[-1], spacing), s[-1])
+    s_new = np.arange(0.0, s[-1], spacing)
+    if s[-1] - s_new[-1] > 1e-9 * max(1.0, s[-1]):
+        s_new = np.append(s_new, s[-1])
     return np.stack([np.interp(s_new, s, pts[:, d]) for d in range(pts.shape[1])], axis=1)
 
 

@@ -15,7 +15,7 @@ from geometry.camera import PinholeCamera
 from geometry.transforms import se3_inverse, transform_points
 from sim.ground_mesh import VIEW_RANGE, ground_mesh
 from sim.markings import Markings
-from sim.mesh import Material, concatenate
+from sim.mesh import Material, Mesh, concatenate
 from sim.raster import rasterize
 from sim.shading import Sky, shade_ground, shade_objects
 from sim.traffic import traffic_mesh
@@ -80,6 +80,42 @@ class Renderer:
             self._rays[camera] = r
         return self._rays[camera]
 
+    def scene_mesh(
+        self, T_enu_from_cam: np.ndarray, time_s: float, s_camera: float, direction: int
+    ) -> Mesh:
+        """Every triangle that may be seen from the camera at ``time_s`` (ENU)."""
+        w = self.world
+        rel = self._scenery_centroids - T_enu_from_cam[:3, 3]
+        ahead = direction * (w.scenery_station - s_camera)
+        # Only objects beside the meshed stretch of road: elsewhere their ground is not drawn.
+        near = (ahead > -10.0) & (ahead < VIEW_RANGE) & (rel @ T_enu_from_cam[:3, 2] > -5.0)
+        return concatenate(
+            [
+                ground_mesh(w, s_camera, direction),
+                w.scenery.subset(near),
+                traffic_mesh(w.traffic, w.centreline, time_s, s_camera, VIEW_RANGE),
+            ]
+        )
+
+    def _road_footprints(self, s, rays, normals, cos_inc, fp):
+        """A pixel's footprint (m) along the road's lateral (t) and longitudinal (s) axes.
+
+        On the surface the footprint is an ellipse, ``fp / cos_inc`` long along the ray's
+        projection and ``fp`` wide across it; this measures that ellipse along each road axis.
+        """
+        h = np.interp(s, self.world.centreline.s, self.world.centreline.heading)
+        lateral = np.stack([-np.sin(h), np.cos(h)], axis=1).astype(np.float32)
+        along_ray = rays - (rays * normals).sum(1, keepdims=True) * normals
+        along_ray = along_ray[:, :2] / np.maximum(
+            np.linalg.norm(along_ray[:, :2], axis=1, keepdims=True), 1e-6
+        )
+        cos_phi = np.abs((along_ray * lateral).sum(1))
+        sin_phi = np.sqrt(np.maximum(1.0 - cos_phi**2, 0.0))
+        stretch = 1.0 / np.maximum(cos_inc, 0.02)
+        fp_t = fp * np.hypot(cos_phi * stretch, sin_phi)
+        fp_s = fp * np.hypot(sin_phi * stretch, cos_phi)
+        return fp_t.astype(np.float32), fp_s.astype(np.float32)
+
     def render(
         self,
         camera: PinholeCamera,
@@ -93,19 +129,7 @@ class Renderer:
         w = self.world
         ss = self.supersample
         cam = camera.scaled(ss)
-        origin = T_enu_from_cam[:3, 3]
-        forward = T_enu_from_cam[:3, 2]
-        rel = self._scenery_centroids - origin
-        ahead = direction * (w.scenery_station - s_camera)
-        # Only objects beside the meshed stretch of road: elsewhere their ground is not drawn.
-        near = (ahead > -10.0) & (ahead < VIEW_RANGE) & (np.einsum("ij,j->i", rel, forward) > -5.0)
-        mesh = concatenate(
-            [
-                ground_mesh(w, s_camera, direction),
-                w.scenery.subset(near),
-                traffic_mesh(w.traffic, w.centreline, time_s, s_camera, VIEW_RANGE),
-            ]
-        )
+        mesh = self.scene_mesh(T_enu_from_cam, time_s, s_camera, direction)
         T_cam_from_enu = se3_inverse(T_enu_from_cam)
         frags = rasterize(transform_points(T_cam_from_enu, mesh.vertices), mesh.triangles, cam)
 
@@ -122,8 +146,11 @@ class Renderer:
         b = frags.bary.reshape(-1, 3)[hit]
         corners = mesh.triangles[th]
         sv = mesh.surface.astype(np.float32)
-        surf = (b[:, 0, None] * sv[corners[:, 0]] + b[:, 1, None] * sv[corners[:, 1]]
-                + b[:, 2, None] * sv[corners[:, 2]])
+        surf = (
+            b[:, 0, None] * sv[corners[:, 0]]
+            + b[:, 1, None] * sv[corners[:, 1]]
+            + b[:, 2, None] * sv[corners[:, 2]]
+        )
         normals = mesh.normals[th]
         ray_h = rays_enu[hit]
         cos_inc = np.einsum("ij,ij->i", normals, ray_h)
@@ -132,15 +159,15 @@ class Renderer:
         dist = frags.depth.ravel()[hit] * ray_len[hit]
         fp = (dist / cam.fx).astype(np.float32)
         fp_iso = fp / np.sqrt(np.maximum(cos_inc, 0.05)).astype(np.float32)
-        fp_s = fp / np.maximum(cos_inc, 0.02).astype(np.float32)
         mat = mesh.material[th]
         ground = np.isin(mat, GROUND)
         col = np.empty((len(th), 3), np.float32)
         lab = mat.copy()
         if ground.any():
             g = ground
+            fp_t, fp_s = self._road_footprints(surf[g, 0], ray_h[g], normals[g], cos_inc[g], fp[g])
             col[g], lab[g] = shade_ground(
-                w, self.markings, mat[g], surf[g, 0], surf[g, 1], fp_iso[g], fp_s[g]
+                w, self.markings, mat[g], surf[g, 0], surf[g, 1], fp_t, fp_iso[g], fp_s
             )
         if (~ground).any():
             o = ~ground

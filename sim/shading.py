@@ -14,8 +14,12 @@ from sim.noise import value_noise
 from sim.world import World
 
 
-def shade_ground(world: World, markings: Markings, material, s, t, fp, fp_s):
-    """Colour ``(N, 3)`` and label ``(N,)`` of road, curb and verge samples."""
+def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp, fp_s):
+    """Colour ``(N, 3)`` and label ``(N,)`` of road, curb and verge samples.
+
+    Footprints (m): ``fp_across`` is the pixel's width across the viewing direction (what a
+    line along the road is filtered with), ``fp`` an isotropic compromise for textures and
+    ``fp_s`` the foreshortened length along the viewing direction (dash ends)."""
     lk, sec = world.looks, world.section
     n = len(s)
     colour = np.empty((n, 3), np.float32)
@@ -25,7 +29,7 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp, fp_s):
 
     road = material == Material.ASPHALT
     if road.any():
-        sr, tr, fr = s[road], t[road], fp[road]
+        sr, tr, _fr = s[road], t[road], fp[road]
         base = np.where(
             (np.abs(tr) > sec.lanes_per_direction * sec.lane_width)[:, None],
             lk.shoulder,
@@ -38,13 +42,13 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp, fp_s):
         patch = np.clip((coarse[road] - 0.12) * 6.0, 0.0, 1.0) * 0.25
         shade = 1.0 + 0.9 * fine[road] + tracks - oil - patch
         col = base * shade[:, None]
-        cov, yellow = markings.coverage(sr, tr, fr, fp_s[road])
+        paint_cov, yellow = markings.coverage(sr, tr, fp_across[road], fp_s[road])
         worn = 1.0 - lk.wear * np.clip(fine[road] * 4.0 + 0.5, 0.0, 1.0)
-        cov = cov * worn
+        cov = paint_cov * worn
         paint = np.where(yellow[:, None], lk.yellow, lk.white) * (1.0 + 0.3 * fine[road])[:, None]
         colour[road] = col + (paint - col) * cov[:, None]
         lab = label[road]
-        lab[cov > 0.5] = Material.MARKING
+        lab[paint_cov > 0.5] = Material.MARKING
         label[road] = lab
     curb = material == Material.CURB
     if curb.any():
@@ -94,7 +98,8 @@ class Sky:
         az = np.linspace(-np.pi, np.pi, self.RESOLUTION, dtype=np.float32)
         zero = np.zeros_like(az)
         self.ridge = np.radians(
-            0.4 + 2.5 * value_noise(az * 5.0 + 40.0, zero, world.seed + 11)
+            0.4
+            + 2.5 * value_noise(az * 5.0 + 40.0, zero, world.seed + 11)
             + 0.8 * value_noise(az * 23.0 + 40.0, zero, world.seed + 12)
         ).astype(np.float32)
 

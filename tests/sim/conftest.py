@@ -1,0 +1,39 @@
+"""One small simulated world with two segments, shared by the sim tests."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from sim.recorder import SegmentPlan, SimulationRequest, plan_segments, simulate
+from sim.world import World, generate_world
+
+
+@dataclass
+class Simulated:
+    request: SimulationRequest
+    world: World
+    plans: list[SegmentPlan]
+    folders: list[Path]
+
+
+@pytest.fixture(scope="session")
+def simulated(tmp_path_factory) -> Simulated:
+    req = SimulationRequest(
+        out=tmp_path_factory.mktemp("sim"),
+        preset="rural",
+        seed=7,
+        segments=2,
+        vehicles=2,
+        frames=24,
+        fps=10.0,
+        width=480,
+        height=320,
+        workers=2,
+        depth=True,
+    )
+    folders = simulate(req)
+    world = generate_world(req.seed, req.preset)
+    return Simulated(req, world, plan_segments(world, req), folders)

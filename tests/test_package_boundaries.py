@@ -1,0 +1,78 @@
+"""The package boundaries of ARCHITECTURE.md, checked on every import statement."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+WEB_AND_DB = {
+    "fastapi",
+    "starlette",
+    "uvicorn",
+    "sqlalchemy",
+    "alembic",
+    "geoalchemy2",
+    "celery",
+    "kombu",
+    "redis",
+    "pydantic",
+    "pydantic_settings",
+    "mapping_service",
+}
+FORBIDDEN = {
+    "geometry": {"torch", "cv2", "av", "calibration", "model", "sim"} | WEB_AND_DB,
+    "calibration": {"torch", "model", "sim"} | WEB_AND_DB,
+    "model": {"sim", "calibration"} | WEB_AND_DB,
+    "sim": {"torch", "model", "calibration"} | WEB_AND_DB,
+}
+
+
+def imported_modules(source: str) -> set[str]:
+    """Dotted names of everything a module imports (absolute imports only)."""
+    names = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def violations(package: str, source: str) -> set[str]:
+    bad = set()
+    for name in imported_modules(source):
+        top = name.split(".")[0]
+        if top in FORBIDDEN.get(package, set()):
+            bad.add(name)
+        if (
+            package == "mapping_service"
+            and top == "model"
+            and not name.startswith("model.inference")
+        ):
+            bad.add(name)
+    return bad
+
+
+@pytest.mark.parametrize("package", [*FORBIDDEN, "mapping_service"])
+def test_package_imports_respect_the_architecture(package):
+    files = sorted((REPO / package).rglob("*.py"))
+    assert files, f"package {package} has no modules"
+    found = {str(f.relative_to(REPO)): sorted(violations(package, f.read_text())) for f in files}
+    assert {k: v for k, v in found.items() if v} == {}
+
+
+def test_the_checker_catches_violations():
+    assert violations("geometry", "import torch\nfrom sqlalchemy.orm import Session\n") == {
+        "torch",
+        "sqlalchemy.orm",
+        "sqlalchemy.orm.Session",
+    }
+    assert violations("mapping_service", "from model.depth import DepthNet") != set()
+    assert violations("mapping_service", "from model.inference import LaneDetector") == set()
+    assert (
+        violations("sim", "import numpy as np\nfrom geometry.camera import PinholeCamera") == set()
+    )

@@ -7,6 +7,7 @@ averages them in linear light.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,6 +74,8 @@ class Renderer:
         sc = world.scenery
         self._scenery_centroids = sc.vertices[sc.triangles].mean(axis=1)
         self._rays: dict[PinholeCamera, np.ndarray] = {}
+        #: Seconds spent in each stage of the last :meth:`render` (for the benchmark).
+        self.last_timings: dict[str, float] = {}
 
     def _camera_rays(self, camera: PinholeCamera) -> np.ndarray:
         if camera not in self._rays:
@@ -129,9 +132,13 @@ class Renderer:
         w = self.world
         ss = self.supersample
         cam = camera.scaled(ss)
+        clock = time.perf_counter
+        t0 = clock()
         mesh = self.scene_mesh(T_enu_from_cam, time_s, s_camera, direction)
         T_cam_from_enu = se3_inverse(T_enu_from_cam)
+        t1 = clock()
         frags = rasterize(transform_points(T_cam_from_enu, mesh.vertices), mesh.triangles, cam)
+        t2 = clock()
 
         tri = frags.tri.ravel()
         hit = tri >= 0
@@ -176,6 +183,7 @@ class Renderer:
         linear[hit] = col * light[:, None].astype(np.float32)
         label[hit] = lab
 
+        t3 = clock()
         H, W = camera.height, camera.width
         linear = linear.reshape(H, ss, W, ss, 3).mean(axis=(1, 3))
         depth = frags.depth.reshape(H, ss, W, ss)
@@ -188,4 +196,11 @@ class Renderer:
         srgb = _SRGB_LUT[(exposed * (_LUT_SIZE - 1)).astype(np.int32)]
         srgb += rng.standard_normal(srgb.shape, dtype=np.float32) * np.float32(1.2)
         rgb = np.clip(np.rint(srgb), 0, 255).astype(np.uint8)
+        t4 = clock()
+        self.last_timings = {
+            "mesh": t1 - t0,
+            "raster": t2 - t1,
+            "shade": t3 - t2,
+            "finish": t4 - t3,
+        }
         return RenderedFrame(rgb, depth.astype(np.float32), label)

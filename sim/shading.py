@@ -29,7 +29,7 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
 
     road = material == Material.ASPHALT
     if road.any():
-        sr, tr, _fr = s[road], t[road], fp[road]
+        sr, tr = s[road], t[road]
         base = np.where(
             (np.abs(tr) > sec.lanes_per_direction * sec.lane_width)[:, None],
             lk.shoulder,

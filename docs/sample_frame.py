@@ -13,8 +13,13 @@ import numpy as np
 from sim.recorder import SimulationRequest, simulate
 from sim.video import read_video
 
-COLOURS = {1: (255, 255, 255), 2: (200, 200, 200), 10: (0, 200, 255), 20: (255, 80, 80),
-           21: (80, 255, 80)}  # BGR by OpenLane category
+COLOURS = {
+    1: (255, 255, 255),
+    2: (200, 200, 200),
+    10: (0, 200, 255),
+    20: (255, 80, 80),
+    21: (80, 255, 80),
+}  # BGR by OpenLane category
 
 
 def main(out: Path = Path(__file__).parent / "sample-frame.png") -> None:
@@ -28,8 +33,9 @@ def main(out: Path = Path(__file__).parent / "sample-frame.png") -> None:
     image = np.ascontiguousarray(frames[k][:, :, ::-1])
     for lane in lanes["lane_lines"]:
         uv = np.round(np.array(lane["uv"]).T).astype(np.int32)
-        cv2.polylines(image, [uv], False, COLOURS.get(lane["category"], (255, 0, 255)), 1,
-                      cv2.LINE_AA)
+        cv2.polylines(
+            image, [uv], False, COLOURS.get(lane["category"], (255, 0, 255)), 1, cv2.LINE_AA
+        )
     valid = depth > 0
     inv = np.zeros_like(depth)
     inv[valid] = 1.0 / depth[valid]

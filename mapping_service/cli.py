@@ -48,6 +48,7 @@ def _simulate(args: argparse.Namespace) -> int:
         workers=args.workers,
         supersample=args.supersample,
         depth=args.depth,
+        distortion=args.distortion,
     )
     with tqdm(
         total=req.segments * req.frames, unit="frame", desc="simulate", disable=args.quiet
@@ -86,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="samples per pixel along each axis (2: 4x supersampling)",
     )
     sim.add_argument("--depth", action="store_true", help="also write per-frame depth maps")
+    sim.add_argument(
+        "--distortion", action="store_true", help="give the dashcams barrel lens distortion"
+    )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_simulate)
     return parser

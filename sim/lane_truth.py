@@ -16,6 +16,7 @@ from geometry.camera import PinholeCamera
 from geometry.openlane import openlane_cam_from_cam
 from geometry.transforms import se3_inverse, transform_points
 from sim.cross_section import LaneLine, category_seen_from
+from sim.lens import Lens
 from sim.world import World
 
 SPACING = 1.0  # m of station between ground-truth points
@@ -60,6 +61,7 @@ def frame_lanes(
     t_vehicle: float,
     direction: int,
     depth: np.ndarray,
+    lens: Lens | None = None,
 ) -> list[LaneTruth]:
     a, b = sorted((s_camera - direction * 5.0, s_camera + direction * AHEAD))
     s = np.arange(np.ceil(max(a, 0.0)), min(b, world.centreline.length), SPACING)
@@ -75,7 +77,7 @@ def frame_lanes(
         if front.sum() < 2:
             continue
         sl, pts = s[front], pts[front]
-        uv, z = camera.project(pts)
+        uv, z = lens.project(pts) if lens is not None else camera.project(pts)
         inside = camera.in_image(uv)
         visible = np.zeros(len(pts), dtype=bool)
         iu = np.clip(np.floor(uv[inside, 0]).astype(int), 0, camera.width - 1)

@@ -14,6 +14,7 @@ from threadpoolctl import threadpool_limits
 from sim.gps import record_gps, write_csv, write_gpx
 from sim.ground_mesh import VIEW_RANGE
 from sim.lane_truth import frame_lanes, openlane_json
+from sim.lens import Lens
 from sim.renderer import Lighting, Renderer, random_lighting
 from sim.trajectory import Trajectory, generate_trajectory
 from sim.truth_files import calibration_json, map_geojson, poses_json, write_json
@@ -38,6 +39,7 @@ class SimulationRequest:
     workers: int = 2
     supersample: int = 1
     depth: bool = False
+    distortion: bool = False  # give the dashcams radial (barrel) lens distortion
 
 
 @dataclass(frozen=True)
@@ -53,7 +55,10 @@ class SegmentPlan:
 
 def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
     vrng = np.random.default_rng(np.random.SeedSequence([req.seed, 0xCA4]))
-    vehicles = [generate_vehicle(vrng, i, req.width, req.height) for i in range(req.vehicles)]
+    vehicles = [
+        generate_vehicle(vrng, i, req.width, req.height, req.distortion)
+        for i in range(req.vehicles)
+    ]
     duration = req.frames / req.fps
     travel = duration * world.preset.speed_mps[1] * 1.1 + 10.0
     length = world.centreline.length
@@ -92,6 +97,16 @@ def _init_worker(world: World, supersample: int, plans: list[SegmentPlan]) -> No
     _state.update(world=world, renderer=Renderer(world, supersample), plans=plans)
 
 
+def _lens(vehicle: Vehicle) -> Lens | None:
+    """The vehicle's lens model, built once per process (its resampling maps take a while)."""
+    if vehicle.distortion == (0.0, 0.0):
+        return None
+    cache = _state.setdefault("lenses", {})
+    if vehicle.device_id not in cache:
+        cache[vehicle.device_id] = Lens(vehicle.camera, *vehicle.distortion)
+    return cache[vehicle.device_id]
+
+
 def _render_job(job: tuple[int, int]):
     seg, k = job
     world, renderer, plan = _state["world"], _state["renderer"], _state["plans"][seg]
@@ -99,11 +114,12 @@ def _render_job(job: tuple[int, int]):
     T_cam = plan.trajectory.T_enu_from_ego(time_s) @ plan.vehicle.T_ego_from_cam
     s_cam = plan.trajectory.station_at(time_s)
     d = plan.trajectory.direction
+    lens = _lens(plan.vehicle)
     frame = renderer.render(
-        plan.vehicle.camera, T_cam, time_s, s_cam, d, plan.lighting, plan.noise_seed + k
+        plan.vehicle.camera, T_cam, time_s, s_cam, d, plan.lighting, plan.noise_seed + k, lens
     )
     t_vehicle = float(np.interp(time_s, plan.trajectory.time, plan.trajectory.t))
-    lanes = frame_lanes(world, plan.vehicle.camera, T_cam, s_cam, t_vehicle, d, frame.depth)
+    lanes = frame_lanes(world, plan.vehicle.camera, T_cam, s_cam, t_vehicle, d, frame.depth, lens)
     cal = calibration_json(plan.vehicle, 0.0)
     truth = openlane_json(
         lanes, cal["intrinsic"], cal["extrinsic"], f"{plan.segment_id}/{k:06d}.jpg"

@@ -15,6 +15,7 @@ import numpy as np
 from geometry.camera import PinholeCamera
 from geometry.transforms import se3_inverse, transform_points
 from sim.ground_mesh import VIEW_RANGE, ground_mesh
+from sim.lens import Lens
 from sim.markings import Markings
 from sim.mesh import Material, Mesh, concatenate
 from sim.raster import rasterize
@@ -128,10 +129,13 @@ class Renderer:
         direction: int,
         lighting: Lighting,
         noise_seed: int,
+        lens: Lens | None = None,
     ) -> RenderedFrame:
+        """The frame seen by ``camera``; with a ``lens``, through its radial distortion."""
         w = self.world
         ss = self.supersample
-        cam = camera.scaled(ss)
+        pinhole = lens.canvas if lens is not None else camera
+        cam = pinhole.scaled(ss)
         clock = time.perf_counter
         t0 = clock()
         mesh = self.scene_mesh(T_enu_from_cam, time_s, s_camera, direction)
@@ -184,13 +188,17 @@ class Renderer:
         label[hit] = lab
 
         t3 = clock()
-        H, W = camera.height, camera.width
+        H, W = pinhole.height, pinhole.width
         linear = linear.reshape(H, ss, W, ss, 3).mean(axis=(1, 3))
         depth = frags.depth.reshape(H, ss, W, ss)
         # Depth and label are those of the sample nearest the pixel centre.
         centre = ss // 2
         depth = depth[:, centre, :, centre]
         label = label.reshape(H, ss, W, ss)[:, centre, :, centre]
+        if lens is not None:
+            linear = lens.distort_image(np.ascontiguousarray(linear))
+            depth = lens.distort_image(np.ascontiguousarray(depth), nearest=True)
+            label = lens.distort_image(np.ascontiguousarray(label), nearest=True)
         rng = np.random.default_rng(noise_seed)
         exposed = np.clip(linear * np.float32(lighting.exposure_at(time_s)), 0.0, 1.0)
         srgb = _SRGB_LUT[(exposed * (_LUT_SIZE - 1)).astype(np.int32)]

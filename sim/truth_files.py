@@ -37,7 +37,7 @@ def calibration_json(vehicle: Vehicle, fps: float) -> dict:
             vehicle.T_ego_from_cam, vehicle.forward_offset_m
         ).tolist(),
         "T_ego_from_cam": vehicle.T_ego_from_cam.tolist(),
-        "distortion": [0.0, 0.0],
+        "distortion": list(vehicle.distortion),
     }
 
 

@@ -29,6 +29,7 @@ class Vehicle:
     yaw_deg: float  # > 0: looking left of the driving direction
     forward_offset_m: float  # camera ahead of the vehicle's reference point (OpenLane extrinsic)
     gps: GpsReceiver
+    distortion: tuple[float, float] = (0.0, 0.0)  # radial k1, k2 (Brown); zeros: a pinhole
 
     @property
     def T_ego_from_cam(self) -> np.ndarray:
@@ -40,8 +41,29 @@ class Vehicle:
         )
 
 
-def generate_vehicle(rng: np.random.Generator, index: int, width: int, height: int) -> Vehicle:
-    """A vehicle with a camera drawn from the ranges cheap dashcams cover."""
+def _barrel_distortion(rng: np.random.Generator, camera: PinholeCamera) -> tuple[float, float]:
+    """Barrel distortion that stays invertible out to the image corners: the distorted radius
+    must still grow with the undistorted one there."""
+    corner = np.hypot(
+        max(camera.cx, camera.width - camera.cx) / camera.fx,
+        max(camera.cy, camera.height - camera.cy) / camera.fy,
+    )
+    k1, k2 = -rng.uniform(0.05, 0.3), rng.uniform(0.0, 0.05)
+    r = np.linspace(0.0, 2.0 * corner, 400)
+    while k1 < -1e-3:
+        rd = r * (1 + k1 * r**2 + k2 * r**4)
+        rising = np.diff(rd) > 0
+        if rising.all() or rd[1:][~rising][0] > 1.1 * corner:
+            break
+        k1 *= 0.7
+    return float(k1), float(k2)
+
+
+def generate_vehicle(
+    rng: np.random.Generator, index: int, width: int, height: int, distortion: bool = False
+) -> Vehicle:
+    """A vehicle with a camera drawn from the ranges cheap dashcams cover; with ``distortion``
+    its lens also has barrel distortion."""
     f = rng.uniform(0.5, 1.3) * width
     camera = PinholeCamera(
         fx=f,
@@ -68,4 +90,5 @@ def generate_vehicle(rng: np.random.Generator, index: int, width: int, height: i
         yaw_deg=float(rng.uniform(-2.0, 2.0)),
         forward_offset_m=float(rng.uniform(0.5, 2.0)),
         gps=gps,
+        distortion=_barrel_distortion(rng, camera) if distortion else (0.0, 0.0),
     )

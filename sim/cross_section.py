@@ -11,8 +11,19 @@ from dataclasses import dataclass
 import numpy as np
 
 # OpenLane lane categories used by the simulator.
-WHITE_DASH, WHITE_SOLID, DOUBLE_YELLOW_SOLID = 1, 2, 10
+WHITE_DASH, WHITE_SOLID = 1, 2
+YELLOW_DASH, DOUBLE_YELLOW_DASH, DOUBLE_YELLOW_SOLID = 7, 9, 10
+YELLOW_LDASH_RSOLID, YELLOW_LSOLID_RDASH = 11, 12
 LEFT_CURBSIDE, RIGHT_CURBSIDE = 20, 21
+#: Centre-line styles a world may use: its category, seen driving towards increasing s, and
+#: which of its stripes (left, i.e. t > 0, first) are dashed. A single stripe has one entry.
+CENTRE_STYLES = {
+    DOUBLE_YELLOW_SOLID: (False, False),
+    DOUBLE_YELLOW_DASH: (True, True),
+    YELLOW_DASH: (True,),
+    YELLOW_LDASH_RSOLID: (True, False),
+    YELLOW_LSOLID_RDASH: (False, True),
+}
 # Seen from the opposite driving direction, left and right swap.
 _MIRRORED = {
     5: 6,
@@ -30,15 +41,25 @@ def category_seen_from(category: int, direction: int) -> int:
 
 
 @dataclass(frozen=True)
+class Stripe:
+    offset: float  # m from the line's centre, to the left
+    dashed: bool
+
+
+@dataclass(frozen=True)
 class LaneLine:
-    """One physical line along the road: a painted marking or a road edge (curb)."""
+    """One physical line along the road: a painted marking (one or two stripes) or a road edge
+    (a curb: no stripes)."""
 
     line_id: int
     t: float  # m, left of the centreline
     category: int  # OpenLane category seen driving towards increasing s
-    dashed: bool
-    stripes: tuple[float, ...]  # offsets (m) of the painted stripes from t; () for a curb
+    stripes: tuple[Stripe, ...]
     yellow: bool
+
+    @property
+    def dashed(self) -> bool:
+        return any(stripe.dashed for stripe in self.stripes)
 
 
 @dataclass(frozen=True)
@@ -49,6 +70,7 @@ class CrossSection:
     marking_width: float  # m
     dash_length: float  # m
     gap_length: float  # m
+    centre_style: int = DOUBLE_YELLOW_SOLID  # a key of CENTRE_STYLES
     curb_height: float = 0.15
     curb_width: float = 0.25
     crown_slope: float = 0.01  # fall per metre from the centre towards the edges
@@ -61,17 +83,23 @@ class CrossSection:
     def lines(self) -> list[LaneLine]:
         """All lines, ordered from the left road edge (t > 0) to the right one."""
         n, w = self.lanes_per_direction, self.lane_width
-        double = (0.5 * self.marking_width + 0.06, -0.5 * self.marking_width - 0.06)
-        specs: list[tuple[float, int, bool, tuple[float, ...], bool]] = [
-            (self.edge_t, LEFT_CURBSIDE, False, (), False),
-            (n * w, WHITE_SOLID, False, (0.0,), False),
+        solid, dash = (Stripe(0.0, False),), (Stripe(0.0, True),)
+        centre = CENTRE_STYLES[self.centre_style]
+        if len(centre) == 1:
+            centre_stripes = (Stripe(0.0, centre[0]),)
+        else:
+            g = 0.5 * self.marking_width + 0.06  # 12 cm between the two stripes
+            centre_stripes = (Stripe(g, centre[0]), Stripe(-g, centre[1]))
+        specs: list[tuple[float, int, tuple[Stripe, ...], bool]] = [
+            (self.edge_t, LEFT_CURBSIDE, (), False),
+            (n * w, WHITE_SOLID, solid, False),
         ]
-        specs += [(k * w, WHITE_DASH, True, (0.0,), False) for k in range(n - 1, 0, -1)]
-        specs.append((0.0, DOUBLE_YELLOW_SOLID, False, double, True))
-        specs += [(-k * w, WHITE_DASH, True, (0.0,), False) for k in range(1, n)]
+        specs += [(k * w, WHITE_DASH, dash, False) for k in range(n - 1, 0, -1)]
+        specs.append((0.0, self.centre_style, centre_stripes, True))
+        specs += [(-k * w, WHITE_DASH, dash, False) for k in range(1, n)]
         specs += [
-            (-n * w, WHITE_SOLID, False, (0.0,), False),
-            (-self.edge_t, RIGHT_CURBSIDE, False, (), False),
+            (-n * w, WHITE_SOLID, solid, False),
+            (-self.edge_t, RIGHT_CURBSIDE, (), False),
         ]
         return [LaneLine(i, *spec) for i, spec in enumerate(specs)]
 

@@ -16,12 +16,12 @@ class Markings:
         self.phase = {ln.line_id: float(rng.uniform(0.0, self.period)) for ln in self.lines}
         self.half_width = 0.5 * section.marking_width
 
-    def painted(self, line: LaneLine, s: np.ndarray) -> np.ndarray:
-        """Whether the line's paint covers station ``s`` (always, for a solid line)."""
+    def painted(self, line: LaneLine, s: np.ndarray, stripe: int = 0) -> np.ndarray:
+        """Whether stripe ``stripe`` of the line has paint at station ``s``."""
         s = np.asarray(s, dtype=float)
         if not line.stripes:
             return np.zeros(s.shape, dtype=bool)
-        if not line.dashed:
+        if not line.stripes[stripe].dashed:
             return np.ones(s.shape, dtype=bool)
         return np.mod(s - self.phase[line.line_id], self.period) < self.section.dash_length
 
@@ -43,20 +43,22 @@ class Markings:
                 continue
             tn, fn = t[near], fpt[near]
             c = np.zeros(tn.shape, dtype=np.float32)
-            for off in line.stripes:
-                d = np.abs(tn - (line.t + off))
-                c = np.maximum(c, np.clip((self.half_width - d) / fn + 0.5, 0.0, 1.0))
-            if line.dashed:
-                fs = np.maximum(footprint_s[near], 1e-3)
-                u = np.mod(s[near] - self.phase[line.line_id], self.period)
-                inside = np.minimum(u, self.section.dash_length - u)
-                inside = np.where(
-                    u > self.section.dash_length,
-                    -np.minimum(u - self.section.dash_length, self.period - u),
-                    inside,
-                )
-                c = c * np.clip(inside / fs + 0.5, 0.0, 1.0)
+            dash = self._dash_coverage(line, s[near], footprint_s[near]) if line.dashed else None
+            for stripe in line.stripes:
+                d = np.abs(tn - (line.t + stripe.offset))
+                across = np.clip((self.half_width - d) / fn + 0.5, 0.0, 1.0)
+                c = np.maximum(c, across * dash if stripe.dashed else across)
             cov[near] = np.maximum(cov[near], c)
             if line.yellow:
                 yellow[near] |= c > 0
         return cov, yellow
+
+    def _dash_coverage(self, line: LaneLine, s: np.ndarray, footprint_s: np.ndarray):
+        """How much of a pixel's length along the road lies on a dash, in [0, 1]."""
+        dash = self.section.dash_length
+        u = np.mod(s - self.phase[line.line_id], self.period)
+        # Signed distance to the nearest dash end: positive inside a dash.
+        inside = np.where(
+            u <= dash, np.minimum(u, dash - u), -np.minimum(u - dash, self.period - u)
+        )
+        return np.clip(inside / np.maximum(footprint_s, 1e-3) + 0.5, 0.0, 1.0)

@@ -16,6 +16,7 @@ class Preset:
     shoulder_width: tuple[float, float]  # m
     marking_width: tuple[float, float]  # m
     dash_pattern: tuple[tuple[float, float], ...]  # (dash, gap) metres, one is drawn per world
+    centre_styles: tuple[int, ...]  # OpenLane categories of the centre line, one per world
     speed_mps: tuple[float, float]  # cruising speed range
     lateral_accel: float  # m/s^2 the drivers accept in bends
     relief: float  # m, rolling terrain amplitude
@@ -45,6 +46,7 @@ PRESETS: dict[str, Preset] = {
         shoulder_width=(2.5, 3.5),
         marking_width=(0.15, 0.20),
         dash_pattern=((3.0, 9.0), (4.5, 7.5), (6.0, 12.0)),
+        centre_styles=(10,),
         speed_mps=(22.0, 30.0),
         lateral_accel=2.0,
         relief=3.0,
@@ -66,6 +68,7 @@ PRESETS: dict[str, Preset] = {
         shoulder_width=(0.5, 1.5),
         marking_width=(0.10, 0.15),
         dash_pattern=((3.0, 9.0), (3.0, 6.0)),
+        centre_styles=(10, 7, 9, 11, 12),
         speed_mps=(12.0, 24.0),
         lateral_accel=3.5,
         relief=4.0,
@@ -87,6 +90,7 @@ PRESETS: dict[str, Preset] = {
         shoulder_width=(1.0, 2.5),
         marking_width=(0.12, 0.18),
         dash_pattern=((3.0, 9.0), (4.0, 8.0)),
+        centre_styles=(10, 11, 12, 7),
         speed_mps=(12.0, 25.0),
         lateral_accel=3.0,
         relief=8.0,
@@ -108,6 +112,7 @@ PRESETS: dict[str, Preset] = {
         shoulder_width=(2.0, 2.5),
         marking_width=(0.10, 0.15),
         dash_pattern=((3.0, 6.0), (2.0, 4.0)),
+        centre_styles=(10, 9, 7),
         speed_mps=(8.0, 15.0),
         lateral_accel=3.5,
         relief=0.5,

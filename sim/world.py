@@ -91,6 +91,7 @@ def generate_world(seed: int, preset: str = "rural") -> World:
         marking_width=float(rng.uniform(*p.marking_width)),
         dash_length=float(dash),
         gap_length=float(gap),
+        centre_style=int(p.centre_styles[rng.integers(len(p.centre_styles))]),
     )
     terrain = Terrain(
         section, int(rng.integers(1 << 30)), p.relief, float(rng.uniform(-0.05, 0.25))

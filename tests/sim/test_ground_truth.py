@@ -192,7 +192,8 @@ def test_frame_lanes_lie_on_the_world_lane_map(simulated):
     for f in gj["features"]:
         lon, lat, h = np.array(f["geometry"]["coordinates"]).T
         lines[f["properties"]["lane_id"]] = enu.enu_from_geodetic(lat, lon, h)
-    assert {f["properties"]["category"] for f in gj["features"]} >= {1, 2, 10, 20, 21}
+    categories = {f["properties"]["category"] for f in gj["features"]}
+    assert categories >= {1, 2, 20, 21, simulated.world.section.centre_style}
     poses = json.loads((simulated.folders[0] / "poses.json").read_text())["frames"]
     lanes = json.loads((simulated.folders[0] / "lanes" / "000007.json").read_text())
     T = np.array(poses[7]["T_enu_from_cam"])

@@ -101,21 +101,20 @@ class Renderer:
             ]
         )
 
-    def _road_footprints(self, s, rays, normals, cos_inc, fp):
+    def _road_footprints(self, s, rays, cos_inc, fp):
         """A pixel's footprint (m) along the road's lateral (t) and longitudinal (s) axes.
 
         On the surface the footprint is an ellipse, ``fp / cos_inc`` long along the ray's
         projection and ``fp`` wide across it; this measures that ellipse along each road axis.
         """
-        h = np.interp(s, self.world.centreline.s, self.world.centreline.heading)
-        lateral = np.stack([-np.sin(h), np.cos(h)], axis=1).astype(np.float32)
-        along_ray = rays - (rays * normals).sum(1, keepdims=True) * normals
-        along_ray = along_ray[:, :2] / np.maximum(
-            np.linalg.norm(along_ray[:, :2], axis=1, keepdims=True), 1e-6
-        )
-        cos_phi = np.abs((along_ray * lateral).sum(1))
-        sin_phi = np.sqrt(np.maximum(1.0 - cos_phi**2, 0.0))
-        stretch = 1.0 / np.maximum(cos_inc, 0.02)
+        c = self.world.centreline
+        h = np.interp(s, c.s, c.heading).astype(np.float32)
+        # The ground is close to level, so the ray's horizontal part stands in for its
+        # projection onto the surface (normals only enter through cos_inc).
+        rx, ry = rays[:, 0].astype(np.float32), rays[:, 1].astype(np.float32)
+        cos_phi = np.abs(ry * np.cos(h) - rx * np.sin(h)) / np.maximum(np.hypot(rx, ry), 1e-6)
+        sin_phi = np.sqrt(np.maximum(1.0 - cos_phi * cos_phi, 0.0))
+        stretch = (1.0 / np.maximum(cos_inc, 0.02)).astype(np.float32)
         fp_t = fp * np.hypot(cos_phi * stretch, sin_phi)
         fp_s = fp * np.hypot(sin_phi * stretch, cos_phi)
         return fp_t.astype(np.float32), fp_s.astype(np.float32)
@@ -176,7 +175,7 @@ class Renderer:
         lab = mat.copy()
         if ground.any():
             g = ground
-            fp_t, fp_s = self._road_footprints(surf[g, 0], ray_h[g], normals[g], cos_inc[g], fp[g])
+            fp_t, fp_s = self._road_footprints(surf[g, 0], ray_h[g], cos_inc[g], fp[g])
             col[g], lab[g] = shade_ground(
                 w, self.markings, mat[g], surf[g, 0], surf[g, 1], fp_t, fp_iso[g], fp_s
             )

@@ -25,7 +25,7 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
     colour = np.empty((n, 3), np.float32)
     label = material.copy()
     fine = lk.fine.sample(s, t, fp)
-    coarse = lk.coarse.sample(s * 0.7, t * 1.3, fp)
+    coarse = lk.coarse.sample(s * 0.7, t * 1.3, fp, trilinear=False)
 
     road = material == Material.ASPHALT
     if road.any():
@@ -45,8 +45,11 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         paint_cov, yellow = markings.coverage(sr, tr, fp_across[road], fp_s[road])
         worn = 1.0 - lk.wear * np.clip(fine[road] * 4.0 + 0.5, 0.0, 1.0)
         cov = paint_cov * worn
-        paint = np.where(yellow[:, None], lk.yellow, lk.white) * (1.0 + 0.3 * fine[road])[:, None]
-        colour[road] = col + (paint - col) * cov[:, None]
+        # Most road pixels carry no paint: blend only where some is.
+        m = cov > 0
+        paint = np.where(yellow[m, None], lk.yellow, lk.white) * (1.0 + 0.3 * fine[road][m, None])
+        col[m] += (paint - col[m]) * cov[m, None]
+        colour[road] = col
         lab = label[road]
         lab[paint_cov > 0.5] = Material.MARKING
         label[road] = lab

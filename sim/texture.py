@@ -78,13 +78,21 @@ class MipTexture:
         top = a + (b - a) * tx
         return top + (c + (d - c) * tx - top) * ty
 
-    def sample(self, u: np.ndarray, v: np.ndarray, footprint: np.ndarray) -> np.ndarray:
-        """Texture value at surface coordinates (u, v) in metres, filtered to ``footprint`` (m)."""
+    def sample(
+        self, u: np.ndarray, v: np.ndarray, footprint: np.ndarray, trilinear: bool = True
+    ) -> np.ndarray:
+        """Texture value at surface coordinates (u, v) in metres, filtered to ``footprint`` (m).
+
+        ``trilinear=False`` reads only the nearest mip level: half the cost, for textures that
+        are mostly magnified (footprint below a texel) where the levels barely differ.
+        """
         u = np.asarray(u, dtype=np.float32)
         v = np.asarray(v, dtype=np.float32)
         fp = np.maximum(np.asarray(footprint, dtype=np.float32), np.float32(1e-6))
         lod = np.clip(np.log2(fp / np.float32(self.texel)), 0.0, len(self.levels) - 1.001)
         lod = np.broadcast_to(lod, u.shape)
+        if not trilinear:
+            return self._bilinear(np.rint(lod).astype(np.int32), u, v)
         base = lod.astype(np.int32)
         frac = lod - base.astype(np.float32)
         lo = self._bilinear(base, u, v)

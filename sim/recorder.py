@@ -149,7 +149,8 @@ def _simulate(req: SimulationRequest, progress) -> list[Path]:
             folders.append(_write_segment(world, req, plan, i, pool, progress))
     finally:
         if pool is not None:
-            pool.close()
+            # Every result has been consumed (or an error is on its way up): stop the workers.
+            pool.terminate()
             pool.join()
     return folders
 

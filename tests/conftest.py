@@ -1,10 +1,15 @@
-"""Shared fixtures: where the real data of ../shared/data lives."""
+"""Shared fixtures: the real data of ../shared/data, and one small simulated world with two
+segments."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
+from sim.recorder import SegmentPlan, SimulationRequest, plan_segments, simulate
+from sim.world import World, generate_world
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
@@ -15,3 +20,31 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.fail(f"the real test data is missing: expected {SHARED_DATA}")
     return SHARED_DATA
+
+
+@dataclass
+class Simulated:
+    request: SimulationRequest
+    world: World
+    plans: list[SegmentPlan]
+    folders: list[Path]
+
+
+@pytest.fixture(scope="session")
+def simulated(tmp_path_factory) -> Simulated:
+    req = SimulationRequest(
+        out=tmp_path_factory.mktemp("sim"),
+        preset="rural",
+        seed=7,
+        segments=2,
+        vehicles=2,
+        frames=24,
+        fps=10.0,
+        width=480,
+        height=320,
+        workers=2,
+        depth=True,
+    )
+    folders = simulate(req)
+    world = generate_world(req.seed, req.preset)
+    return Simulated(req, world, plan_segments(world, req), folders)

@@ -1,0 +1,63 @@
+"""Self-supervised losses of Monodepth2 / Lite-Mono, plus the GPS-to-scale loss.
+
+Shapes: images ``(B, 3, H, W)`` in [0, 1], disparities ``(B, 1, H, W)``.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+SSIM_WEIGHT = 0.85
+C1, C2 = 0.01**2, 0.03**2
+
+
+def ssim_distance(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """``clamp((1 - SSIM) / 2, 0, 1)`` per pixel and channel, 3x3 windows, reflection padding."""
+    x, y = F.pad(x, (1, 1, 1, 1), mode="reflect"), F.pad(y, (1, 1, 1, 1), mode="reflect")
+    mu_x, mu_y = F.avg_pool2d(x, 3, 1), F.avg_pool2d(y, 3, 1)
+    sxx = F.avg_pool2d(x * x, 3, 1) - mu_x**2
+    syy = F.avg_pool2d(y * y, 3, 1) - mu_y**2
+    sxy = F.avg_pool2d(x * y, 3, 1) - mu_x * mu_y
+    num = (2 * mu_x * mu_y + C1) * (2 * sxy + C2)
+    den = (mu_x**2 + mu_y**2 + C1) * (sxx + syy + C2)
+    return torch.clamp((1 - num / den) / 2, 0, 1)
+
+
+def photometric_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """``0.85 SSIM + 0.15 L1``, averaged over channels: ``(B, 1, H, W)``."""
+    l1 = (pred - target).abs().mean(1, keepdim=True)
+    ssim = ssim_distance(pred, target).mean(1, keepdim=True)
+    return SSIM_WEIGHT * ssim + (1 - SSIM_WEIGHT) * l1
+
+
+def min_reprojection(
+    target: torch.Tensor, warped: list[torch.Tensor], sources: list[torch.Tensor]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-pixel minimum photometric error over the source views, auto-masked: pixels where an
+    unwarped source already matches better (a static camera, or something moving with it) are
+    left out. Returns the mean loss and the mask of pixels that counted."""
+    reprojection = torch.cat([photometric_error(w, target) for w in warped], 1)
+    identity = torch.cat([photometric_error(s, target) for s in sources], 1)
+    identity = identity + torch.randn_like(identity) * 1e-5  # break ties
+    combined = torch.cat([identity, reprojection], 1)
+    best, idx = combined.min(1)
+    counted = idx >= identity.shape[1]
+    return best.mean(), counted
+
+
+def smoothness(disp: torch.Tensor, image: torch.Tensor) -> torch.Tensor:
+    """Edge-aware smoothness of the mean-normalised disparity."""
+    d = disp / (disp.mean(dim=(2, 3), keepdim=True) + 1e-7)
+    dx = (d[..., :, 1:] - d[..., :, :-1]).abs()
+    dy = (d[..., 1:, :] - d[..., :-1, :]).abs()
+    ix = (image[..., :, 1:] - image[..., :, :-1]).abs().mean(1, keepdim=True)
+    iy = (image[..., 1:, :] - image[..., :-1, :]).abs().mean(1, keepdim=True)
+    return (dx * torch.exp(-ix)).mean() + (dy * torch.exp(-iy)).mean()
+
+
+def gps_scale(translation: torch.Tensor, gps_distance: torch.Tensor) -> torch.Tensor:
+    """G2S (Chawla et al.) as its code has it: ``mean((|t_gps| / |t_pred| - 1)^2)`` over frame
+    pairs with a GPS displacement of ``gps_distance (B,)`` metres."""
+    ratio = gps_distance / translation.norm(dim=1).clamp_min(1e-6)
+    return ((ratio - 1.0) ** 2).mean()

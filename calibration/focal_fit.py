@@ -8,7 +8,7 @@ pixel by more than one, so a per-pair estimate f_i inside the band carries no in
 
 Frame rate. The paper's r_z is the yaw between consecutive frames at OpenLane's 10 Hz. Uploads
 come at 10-60 fps, so pairs here span about the same time: frame t with frame t + k,
-k = max(1, round(fps * 0.1 s)) (:func:`pair_offset`), and the threshold is a yaw *rate*: a pair
+k = max(1, round(fps * 0.1 s)) (``geometry.frame_pairs``), and the threshold is a yaw *rate*: a pair
 spanning ``span_s`` seconds is used when ``|r| >= r_z_min * span_s / 0.1 s``. The band keeps the
 pair's own r, as Gordon's bound is about the rotation the network actually saw. The same turn
 then selects the same stretch of road and gives the same bands at any frame rate.
@@ -36,15 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geometry.frame_pairs import REFERENCE_SPAN_S
+
 _CHUNK = 2048  # candidate f values evaluated per vectorised step
-REFERENCE_SPAN_S = 0.1  # OpenLane's frame interval, which r_z_min is defined at
-
-
-def pair_offset(fps: float) -> int:
-    """How many frames apart the two frames of a pair are at ``fps``, to span about 0.1 s."""
-    if fps <= 0:
-        raise ValueError(f"frame rate must be positive, got {fps}")
-    return max(1, round(fps * REFERENCE_SPAN_S))
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,37 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from model.depth_trainer import train
+
+    with tqdm(unit="step", desc=f"train {args.what} ({args.config})", disable=args.quiet) as bar:
+
+        def progress(step: int, record: dict) -> None:
+            bar.update(1)
+            bar.set_postfix(
+                epoch=record["epoch"], loss=f"{record['loss']:.4f}", gps=f"{record['gps']:.3f}"
+            )
+
+        try:
+            run = train(
+                Path(args.data),
+                Path(args.out),
+                args.config,
+                epochs=args.epochs,
+                batch_size=args.batch_size,
+                resume=args.resume,
+                max_steps=args.max_steps,
+                progress=progress,
+            )
+        except (FileNotFoundError, ValueError) as err:
+            print(f"lanemap train: {err}", file=sys.stderr)
+            return 2
+    print(f"{args.out}: epoch {run.epoch}, step {run.step}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sim.presets import PRESETS
 
@@ -92,6 +123,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_simulate)
+
+    tr = sub.add_parser("train", help="train a network on recorded segments")
+    tr.add_argument("what", choices=["depth"], help="depth: depth + pose/intrinsics networks")
+    tr.add_argument("--config", default="tiny", choices=["tiny", "paper"])
+    tr.add_argument("--data", required=True, help="folder with segments/<id>/video.mp4 + GPS")
+    tr.add_argument("--out", required=True, help="checkpoint file to write (and resume)")
+    tr.add_argument("--epochs", type=_positive(int), default=None)
+    tr.add_argument("--batch-size", type=_positive(int), default=None)
+    tr.add_argument("--max-steps", type=_positive(int), default=None)
+    tr.add_argument("--resume", action="store_true", help="continue an existing --out")
+    tr.add_argument("--quiet", action="store_true")
+    tr.set_defaults(func=_train)
     return parser
 
 

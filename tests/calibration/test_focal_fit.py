@@ -9,9 +9,9 @@ from calibration.focal_fit import (
     breakpoints,
     fit_focal,
     objective,
-    pair_offset,
     pool,
 )
+from geometry.frame_pairs import pair_offset
 
 W = 480
 

@@ -33,8 +33,9 @@ def test_true_camera_reconstructs_the_target_and_a_wrong_focal_length_does_not(s
     valid[..., :, -8:] = False
 
     def error(K_used):
-        rebuilt = synthesize(source, depth.clamp_min(0.1), torch.tensor(K_used)[None],
-                             T_source_from_target)
+        rebuilt = synthesize(
+            source, depth.clamp_min(0.1), torch.tensor(K_used)[None], T_source_from_target
+        )
         return photometric_error(rebuilt, target)[valid].mean().item()
 
     identity = photometric_error(source, target)[valid].mean().item()
@@ -46,4 +47,3 @@ def test_true_camera_reconstructs_the_target_and_a_wrong_focal_length_does_not(s
         wrong = K.copy()
         wrong[:2, :2] *= scale
         assert error(wrong) > true_k * (1.05 if abs(scale - 1) < 0.15 else 1.25), scale
-

@@ -1,0 +1,102 @@
+"""GPS tracks as vehicles upload them (CSV or GPX), with times relative to the first video
+frame, and what training and mapping need from them: positions and distances at any time."""
+
+from __future__ import annotations
+
+import csv
+import io
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from geometry.geodesy import LocalENU
+
+
+class GpsFormatError(ValueError):
+    """The file is not a GPS track this module can read; the message says why."""
+
+
+@dataclass(frozen=True)
+class GpsTrack:
+    t: np.ndarray  # (N,) seconds from the first video frame, increasing
+    lat: np.ndarray  # degrees
+    lon: np.ndarray
+    alt: np.ndarray  # metres (nan where unknown)
+    speed_mps: np.ndarray  # nan where the file has none
+
+    def enu(self, frame: LocalENU) -> np.ndarray:
+        return frame.enu_from_geodetic(self.lat, self.lon, np.nan_to_num(self.alt))
+
+    def travelled(self, t0: np.ndarray, t1: np.ndarray, frame: LocalENU) -> np.ndarray:
+        """Distance (m) driven between times t0 and t1: the integral of the reported speed
+        where the track has speeds (Doppler speed is far less noisy than differences of
+        positions), else the distance between interpolated positions."""
+        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+        if np.isfinite(self.speed_mps).all():
+            fine = np.linspace(0.0, 1.0, 9)
+            ts = t0[:, None] + (t1 - t0)[:, None] * fine
+            v = np.interp(ts, self.t, self.speed_mps)
+            return np.trapezoid(v, ts, axis=1)
+        p = self.enu(frame)
+        at = lambda ts: np.stack([np.interp(ts, self.t, p[:, i]) for i in range(2)], 1)  # noqa: E731
+        return np.linalg.norm(at(t1) - at(t0), axis=1)
+
+
+def _check(t, lat, lon) -> None:
+    if len(t) < 2:
+        raise GpsFormatError("a GPS track needs at least two fixes")
+    if not (np.all(np.abs(lat) <= 90) and np.all(np.abs(lon) <= 180)):
+        raise GpsFormatError("latitude must lie in [-90, 90] and longitude in [-180, 180]")
+    if not np.all(np.diff(t) > 0):
+        raise GpsFormatError("fix times must be strictly increasing")
+
+
+def parse_csv(text: str) -> GpsTrack:
+    """CSV with a header ``t,lat,lon[,alt,speed,heading]``, t in seconds from the first frame."""
+    rows = list(csv.DictReader(io.StringIO(text)))
+    if not rows or not {"t", "lat", "lon"} <= set(rows[0]):
+        raise GpsFormatError("CSV GPS needs a header with at least the columns t,lat,lon")
+    try:
+        col = {
+            k: np.array([float(r[k]) if r.get(k) not in (None, "") else np.nan for r in rows])
+            for k in ("t", "lat", "lon", "alt", "speed")
+        }
+    except ValueError as err:
+        raise GpsFormatError(f"CSV GPS has a value that is not a number: {err}") from None
+    _check(col["t"], col["lat"], col["lon"])
+    return GpsTrack(col["t"], col["lat"], col["lon"], col["alt"], col["speed"])
+
+
+def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
+    """GPX 1.0 or 1.1 track points; times become seconds from ``start`` (default: the first
+    fix). GPX 1.0's ``speed`` element is read when present."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        raise GpsFormatError(f"GPX is not well-formed XML: {err}") from None
+    points = [el for el in root.iter() if el.tag.rsplit("}", 1)[-1] == "trkpt"]
+    if not points:
+        raise GpsFormatError("GPX has no track points (trkpt)")
+    lat, lon, alt, speed, stamps = [], [], [], [], []
+    for p in points:
+        child = {c.tag.rsplit("}", 1)[-1]: c.text for c in p}
+        try:
+            lat.append(float(p.attrib["lat"]))
+            lon.append(float(p.attrib["lon"]))
+            stamps.append(datetime.fromisoformat(child["time"].replace("Z", "+00:00")))
+        except (KeyError, ValueError, AttributeError):
+            raise GpsFormatError("every GPX track point needs lat, lon and a time") from None
+        alt.append(float(child["ele"]) if child.get("ele") else np.nan)
+        speed.append(float(child["speed"]) if child.get("speed") else np.nan)
+    origin = start or stamps[0]
+    t = np.array([(s - origin).total_seconds() for s in stamps])
+    _check(t, np.array(lat), np.array(lon))
+    return GpsTrack(t, np.array(lat), np.array(lon), np.array(alt), np.array(speed))
+
+
+def read_track(path: Path) -> GpsTrack:
+    text = Path(path).read_text()
+    return parse_gpx(text) if text.lstrip().startswith("<") else parse_csv(text)

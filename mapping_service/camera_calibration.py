@@ -1,0 +1,86 @@
+"""Calibrating a segment's camera from its video: the networks behind ``model.inference``
+give per-pair motion, focal length and per-frame depth; ``calibration`` turns them into one
+camera with a verdict."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from calibration.focal_fit import FocalObservations
+from calibration.mounting import fit_ground_plane
+from calibration.segment_calibration import SegmentCalibration, calibrate_segment
+from geometry.camera import PinholeCamera
+from geometry.frame_pairs import pair_offset
+from model.inference import CameraEstimator
+
+BATCH = 16
+STRAIGHT_RZ = 0.004  # rad per pair: pairs turning less than this give the travel direction
+DEPTH_FRAMES = 24  # frames whose depth the ground plane is fitted to
+ROAD_MAX_DEPTH_M = 25.0
+
+
+@dataclass(frozen=True)
+class CalibrationDiagnostics:
+    rz: np.ndarray  # per pair, rad
+    f_hat: np.ndarray  # per pair, px
+    used: np.ndarray  # per pair, bool: counted in the focal fit
+    gps_scale: float | None  # GPS distance / predicted translation (1 = metric already)
+
+
+def road_points(depth: np.ndarray, camera: PinholeCamera) -> np.ndarray:
+    """Camera-frame points of the image region where the road usually is: below the
+    principal point, the middle 60 % of the width, closer than ``ROAD_MAX_DEPTH_M``."""
+    h, w = depth.shape
+    v, u = np.mgrid[int(camera.cy + 0.1 * h) : h, int(0.2 * w) : int(0.8 * w)]
+    d = depth[v, u]
+    near = (d > 0.5) & (d < ROAD_MAX_DEPTH_M)
+    uv = np.stack([u[near] + 0.5, v[near] + 0.5], 1)
+    return camera.backproject(uv, d[near])
+
+
+def calibrate_frames(
+    frames: np.ndarray,
+    fps: float,
+    estimator: CameraEstimator,
+    rz_min: float = 0.03,
+    gps_distance=None,
+) -> tuple[SegmentCalibration, CalibrationDiagnostics]:
+    """``frames (N, H, W, 3) uint8``. ``gps_distance(t0, t1)``, if given, returns metres driven
+    between times, and corrects the depth scale used for the camera height."""
+    n, h, w = frames.shape[:3]
+    k = pair_offset(fps)
+    if n <= k:
+        raise ValueError(f"a segment needs more than {k} frames at {fps} fps to be calibrated")
+    targets = np.arange(0, n - k)
+    motions = []
+    for start in range(0, len(targets), BATCH):
+        idx = targets[start : start + BATCH]
+        motions += estimator.motions([frames[i] for i in idx], [frames[i + k] for i in idx])
+    rz = np.array([m.yaw for m in motions])
+    f_hat = np.array([m.K[0, 0] for m in motions])
+    pp = np.array([[m.K[0, 2], m.K[1, 2]] for m in motions])
+    translations = np.array([m.T_source_from_target[:3, 3] for m in motions])
+    travel = np.array(
+        [-m.T_source_from_target[:3, :3].T @ m.T_source_from_target[:3, 3] for m in motions]
+    )
+    scale = None
+    if gps_distance is not None:
+        gps = gps_distance(targets / fps, (targets + k) / fps)
+        pred = np.linalg.norm(translations, axis=1)
+        ok = np.isfinite(gps) & (pred > 1e-3) & (gps > 0.2)
+        scale = float(np.median(gps[ok] / pred[ok])) if ok.any() else None
+    obs = FocalObservations(f_hat, rz, w, span_s=k / fps)
+    f_guess = float(np.median(f_hat))
+    camera = PinholeCamera(
+        f_guess, f_guess, float(np.median(pp[:, 0])), float(np.median(pp[:, 1])), w, h
+    )
+    planes = []
+    for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
+        depth = estimator.depth(frames[i]) * (scale or 1.0)
+        planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
+    straight = travel[np.abs(rz) < STRAIGHT_RZ]
+    cal = calibrate_segment(obs, h, pp, planes, straight, rz_min=rz_min)
+    threshold = rz_min * (k / fps) / 0.1
+    return cal, CalibrationDiagnostics(rz, f_hat, np.abs(rz) >= threshold, scale)

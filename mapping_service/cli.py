@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 from pathlib import Path
 
 
@@ -94,6 +95,52 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    import json
+
+    from geometry.geodesy import LocalENU
+    from geometry.gps_track import GpsFormatError, read_track
+    from mapping_service.camera_calibration import calibrate_frames
+    from model.inference import NetworkCameraEstimator
+    from model.segment_data import decode_video
+
+    try:
+        frames, fps, _ = decode_video(Path(args.video))
+        track = read_track(Path(args.gps)) if args.gps else None
+        estimator = NetworkCameraEstimator(args.checkpoint)
+    except (FileNotFoundError, ValueError, GpsFormatError) as err:
+        print(f"lanemap calibrate: {err}", file=sys.stderr)
+        return 2
+    gps_distance = None
+    if track is not None:
+        enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
+        gps_distance = partial(track.travelled, frame=enu)
+    cal, diag = calibrate_frames(frames, fps, estimator, args.rz_min, gps_distance)
+    if args.plot:
+        from mapping_service.calibration_plot import draw_calibration
+
+        draw_calibration(cal, diag, Path(args.plot))
+    out = cal.to_json()
+    out["gps_scale"] = diag.gps_scale
+    if args.json:
+        print(json.dumps(out))
+    else:
+        focal = "none (the segment never turns enough)" if cal.fx is None else f"{cal.fx:.1f} px"
+        print(f"verdict          {cal.verdict}")
+        print(
+            f"focal length     {focal}  (pairs used {cal.frames_used}/{cal.frames_total}, "
+            f"largest |r_z| {cal.max_abs_rz:.3f} rad)"
+        )
+        print(f"principal point  {cal.cx:.1f}, {cal.cy:.1f} px  ({cal.width}x{cal.height})")
+        print(
+            f"camera height    {cal.camera_height_m.value:.2f} m  "
+            f"(+-{cal.camera_height_m.spread:.2f})"
+        )
+        print(f"pitch / roll     {cal.pitch_deg.value:.2f} / {cal.roll_deg.value:.2f} deg")
+        print(f"yaw offset       {cal.yaw_deg.value:.2f} deg")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sim.presets import PRESETS
 
@@ -135,6 +182,20 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", action="store_true", help="continue an existing --out")
     tr.add_argument("--quiet", action="store_true")
     tr.set_defaults(func=_train)
+
+    cal = sub.add_parser("calibrate", help="estimate a dashcam's camera from its video")
+    cal.add_argument("video")
+    cal.add_argument("--gps", help="the segment's GPS track (CSV or GPX), for metric scale")
+    cal.add_argument(
+        "--rz-min",
+        type=float,
+        default=0.03,
+        help="least yaw per 0.1 s (rad) for a pair to count in the focal fit",
+    )
+    cal.add_argument("--checkpoint", help="depth/pose checkpoint (default: the shipped one)")
+    cal.add_argument("--json", action="store_true", help="print one JSON object")
+    cal.add_argument("--plot", help="write the (r_z, f) calibration picture to this PNG")
+    cal.set_defaults(func=_calibrate)
     return parser
 
 

@@ -57,7 +57,12 @@ def smoothness(disp: torch.Tensor, image: torch.Tensor) -> torch.Tensor:
 
 
 def gps_scale(translation: torch.Tensor, gps_distance: torch.Tensor) -> torch.Tensor:
-    """G2S (Chawla et al.) as its code has it: ``mean((|t_gps| / |t_pred| - 1)^2)`` over frame
-    pairs with a GPS displacement of ``gps_distance (B,)`` metres."""
-    ratio = gps_distance / translation.norm(dim=1).clamp_min(1e-6)
+    """GPS-to-scale (Chawla et al.): ``mean((|t_pred| / |t_gps| - 1)^2)`` over frame pairs that
+    drove ``gps_distance (B,)`` metres.
+
+    G2S's code divides the other way (|t_gps| / |t_pred|); with the pose net's translations
+    starting near zero that ratio is in the thousands and its gradient swamps the photometric
+    terms. This ratio has the same minimum (metric translations) and stays bounded.
+    """
+    ratio = translation.norm(dim=1) / gps_distance.clamp_min(1e-3)
     return ((ratio - 1.0) ** 2).mean()

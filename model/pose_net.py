@@ -1,9 +1,15 @@
 """The pose network with an intrinsics head (MT-SfMLearner's design, Gordon et al.'s head).
 
 A ResNet-18 sees the target and source frames stacked (6 channels). Its decoder predicts the
-relative pose as an axis-angle rotation and a translation (scaled by 0.01 so training starts
-near identity), and from the spatial mean of its pre-activation features the intrinsics:
-focal lengths ``softplus(.) * [W, H]`` and principal point ``(o + 0.5) * [W, H]``.
+relative pose as an axis-angle rotation (scaled by 0.01, as in MT-SfMLearner, so training starts
+near identity) and a translation in metres, and from the spatial mean of its pre-activation
+features the intrinsics: focal lengths ``softplus(.) * [W, H]`` and principal point
+``(o + 0.5) * [W, H]``.
+
+The translation is not scaled by 0.01 as in MT-SfMLearner: there its scale is arbitrary, here
+the GPS-to-scale loss asks for metres (about 1.5 m per 0.1 s pair), which a 0.01 factor would
+put a hundred times further from the start. Its weights start small and its bias at 1.5 m
+straight ahead (a dashcam looks where the car drives), so training starts at a plausible motion.
 """
 
 from __future__ import annotations
@@ -16,6 +22,9 @@ from torch import nn
 
 from model.camera_ops import se3_from_axis_angle
 from model.resnet import ResNet18
+
+
+FORWARD_PRIOR_M = 1.5  # initial translation along the optical axis per pair
 
 
 @dataclass(frozen=True)
@@ -45,6 +54,9 @@ class PoseNet(nn.Module):
         self.conv0 = nn.Conv2d(c, c, 3, padding=1)
         self.conv1 = nn.Conv2d(c, c, 3, padding=1)
         self.pose = nn.Conv2d(c, 6, 1)
+        with torch.no_grad():
+            self.pose.weight.mul_(0.01)
+            self.pose.bias.copy_(torch.tensor([0.0, 0.0, 0.0, 0.0, 0.0, FORWARD_PRIOR_M]))
         self.focal = nn.Linear(c, 2)
         self.offset = nn.Linear(c, 2, bias=False)
 
@@ -57,8 +69,8 @@ class PoseNet(nn.Module):
         h = F.relu(self.squeeze(feat))
         h = F.relu(self.conv0(h))
         pre = self.conv1(h)
-        motion = 0.01 * self.pose(F.relu(pre)).mean(dim=(2, 3))
-        axis_angle, translation = motion[:, :3], motion[:, 3:]
+        motion = self.pose(F.relu(pre)).mean(dim=(2, 3))
+        axis_angle, translation = 0.01 * motion[:, :3], motion[:, 3:]
         bottleneck = pre.mean(dim=(2, 3))
         size = torch.tensor([W, H], dtype=x.dtype, device=x.device)
         focal = F.softplus(self.focal(bottleneck)) * size

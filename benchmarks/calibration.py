@@ -1,0 +1,150 @@
+"""Self-calibration accuracy and speed on synthetic segments the networks never saw.
+
+Records (once, cached under --data) segments of several presets with seeds and cameras apart
+from the training set's, then calibrates each with the depth/pose checkpoint and prints:
+- a table like the paper's Table III: per r_z_min, median and 90th-percentile focal error,
+  pairs used, and failures (no focal length, or off by more than 20 %);
+- per-pair versus per-segment focal error; depth AbsRel and delta<1.25 at metric scale (no
+  median scaling); camera height and pitch errors; seconds per segment.
+
+    python benchmarks/calibration.py [--checkpoint PATH] [--segments 20] [--frames 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from calibration.focal_fit import FocalObservations, fit_focal
+from geometry.frame_pairs import pair_offset
+from geometry.geodesy import LocalENU
+from geometry.gps_track import read_track
+from mapping_service.camera_calibration import calibrate_frames
+from model.inference import NetworkCameraEstimator
+from model.segment_data import decode_video
+from sim.recorder import SimulationRequest, simulate
+
+PRESETS = ("rural", "urban", "hills", "highway")
+RZ_MINS = (0.0, 0.01, 0.02, 0.03)
+
+
+def ensure_segments(root: Path, segments: int, frames: int) -> list[Path]:
+    per = -(-segments // len(PRESETS))
+    folders = []
+    for i, preset in enumerate(PRESETS):
+        out = root / preset
+        if not (out / "map.geojson").exists():
+            simulate(
+                SimulationRequest(
+                    out=out,
+                    preset=preset,
+                    seed=900 + i,
+                    segments=per,
+                    vehicles=per,
+                    frames=frames,
+                    depth=True,
+                )
+            )
+        folders += sorted((out / "segments").iterdir())
+    return folders[:segments]
+
+
+def depth_errors(estimator, frames, folder: Path, count: int = 5) -> tuple[float, float]:
+    rel, delta = [], []
+    for k in np.linspace(0, len(frames) - 1, count).astype(int):
+        gt = np.load(folder / "depth" / f"{k:06d}.npz")["depth"].astype(np.float32)
+        pred = estimator.depth(frames[k])
+        ok = (gt > 0.1) & (gt < 80.0)
+        rel.append(np.abs(pred[ok] - gt[ok]) / gt[ok])
+        ratio = np.maximum(pred[ok] / gt[ok], gt[ok] / pred[ok])
+        delta.append(ratio < 1.25)
+    return float(np.mean(np.concatenate(rel))), float(np.mean(np.concatenate(delta)))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", default=None)
+    parser.add_argument("--data", default=str(Path(__file__).parent / ".data" / "calibration"))
+    parser.add_argument("--segments", type=int, default=20)
+    parser.add_argument("--frames", type=int, default=200)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    estimator = NetworkCameraEstimator(args.checkpoint)
+    rows = []
+    for folder in ensure_segments(Path(args.data), args.segments, args.frames):
+        truth = json.loads((folder / "calibration.json").read_text())
+        f_true = truth["intrinsic"][0][0]
+        frames, fps, _ = decode_video(folder / "video.mp4")
+        track = read_track(folder / "gps.csv")
+        enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
+        start = time.perf_counter()
+        cal, diag = calibrate_frames(
+            frames, fps, estimator, 0.03, partial(track.travelled, frame=enu)
+        )
+        seconds = time.perf_counter() - start
+        k = pair_offset(fps)
+        fits = {
+            r: fit_focal(FocalObservations(diag.f_hat, diag.rz, truth["width"], k / fps), r)
+            for r in RZ_MINS
+        }
+        absrel, d125 = depth_errors(estimator, frames, folder)
+        rows.append(
+            {
+                "segment": folder.name,
+                "f_true": f_true,
+                "seconds": seconds,
+                "fits": {
+                    r: (None if f.focal is None else f.focal, f.frames_used)
+                    for r, f in fits.items()
+                },
+                "per_pair_error": float(np.median(np.abs(diag.f_hat - f_true) / f_true)),
+                "absrel": absrel,
+                "delta125": d125,
+                "height_error": abs(cal.camera_height_m.value - truth["camera_height_m"]),
+                "pitch_error": abs(cal.pitch_deg.value - truth["pitch_deg"]),
+            }
+        )
+    if args.json:
+        print(json.dumps(rows))
+        return
+    print(f"Focal length on {len(rows)} unseen segments (errors in %)")
+    print(f"{'r_z_min':>8} {'median':>8} {'p90':>8} {'pairs used':>11} {'failures':>9}")
+    for r in RZ_MINS:
+        errs, used, fails = [], [], 0
+        for row in rows:
+            f, n = row["fits"][r]
+            used.append(n)
+            if f is None or abs(f - row["f_true"]) / row["f_true"] > 0.2:
+                fails += 1
+            if f is not None:
+                errs.append(100 * abs(f - row["f_true"]) / row["f_true"])
+        med, p90 = (np.median(errs), np.percentile(errs, 90)) if errs else (np.nan, np.nan)
+        print(f"{r:8.2f} {med:8.1f} {p90:8.1f} {np.mean(used):11.1f} {fails:9d}")
+    m = {
+        k: float(np.median([row[k] for row in rows]))
+        for k in ("per_pair_error", "absrel", "delta125", "height_error", "pitch_error", "seconds")
+    }
+    seg = [
+        abs(row["fits"][0.03][0] - row["f_true"]) / row["f_true"]
+        for row in rows
+        if row["fits"][0.03][0] is not None
+    ]
+    print(f"\nper-pair focal error (median)       {100 * m['per_pair_error']:.1f} %")
+    print(f"per-segment focal error (median)    {100 * np.median(seg) if seg else np.nan:.1f} %")
+    print(f"depth AbsRel / delta<1.25 (metric)  {m['absrel']:.3f} / {m['delta125']:.3f}")
+    print(f"camera height error (median)        {m['height_error']:.3f} m")
+    print(f"camera pitch error (median)         {m['pitch_error']:.2f} deg")
+    print(
+        f"seconds per segment (median)        {m['seconds']:.1f} "
+        f"({args.frames} frames at 10 fps, every pair)"
+    )
+
+
+if __name__ == "__main__":
+    main()

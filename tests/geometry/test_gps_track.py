@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+
+from geometry.geodesy import LocalENU
+from geometry.gps_track import GpsFormatError, parse_csv, parse_gpx, read_track
+
+CSV = "t,lat,lon,alt,speed,heading\n0.0,52.0,5.0,10,10.0,0\n1.0,52.00009,5.0,10,10.0,0\n"
+GPX = """<?xml version="1.0"?><gpx version="1.0" xmlns="http://www.topografix.com/GPX/1/0">
+<trk><trkseg>
+<trkpt lat="52.0" lon="5.0"><ele>10</ele><time>2026-06-01T08:00:00Z</time></trkpt>
+<trkpt lat="52.00009" lon="5.0"><ele>11</ele><time>2026-06-01T08:00:01.500Z</time></trkpt>
+</trkseg></trk></gpx>"""
+
+
+def test_csv_and_distance_from_speed():
+    track = parse_csv(CSV)
+    assert track.t.tolist() == [0.0, 1.0] and track.speed_mps.tolist() == [10.0, 10.0]
+    enu = LocalENU(52.0, 5.0, 0.0)
+    np.testing.assert_allclose(track.travelled(np.array([0.2]), np.array([0.5]), enu), [3.0])
+
+
+def test_gpx_times_and_distance_from_positions():
+    track = parse_gpx(GPX)
+    assert track.t.tolist() == [0.0, 1.5] and track.alt.tolist() == [10.0, 11.0]
+    enu = LocalENU(52.0, 5.0, 0.0)
+    # No speeds in this file: the distance comes from the positions (0.00009 deg = 10.0 m).
+    assert track.travelled(np.array([0.0]), np.array([1.5]), enu)[0] == pytest.approx(10.0, 0.01)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("a,b\n1,2\n", "t,lat,lon"),
+        ("t,lat,lon\n0,52,5\n", "at least two"),
+        ("t,lat,lon\n0,95,5\n1,52,5\n", "latitude"),
+        ("t,lat,lon\n1,52,5\n0,52,5\n", "increasing"),
+        ("t,lat,lon\n0,x,5\n1,52,5\n", "not a number"),
+        ("<gpx><trk>", "well-formed"),
+        ("<gpx></gpx>", "no track points"),
+    ],
+)
+def test_bad_tracks_say_what_is_wrong(text, message):
+    with pytest.raises(GpsFormatError, match=message):
+        parse_gpx(text) if text.startswith("<") else parse_csv(text)
+
+
+def test_read_track_reads_the_simulator_files(simulated):
+    folder = simulated.folders[0]
+    a, b = read_track(folder / "gps.csv"), read_track(folder / "gps.gpx")
+    np.testing.assert_allclose(a.lat, b.lat)
+    np.testing.assert_allclose(np.diff(a.t), np.diff(b.t), atol=1e-3)

@@ -1,0 +1,68 @@
+"""`lanemap calibrate` end to end on a simulated segment: real decoding, the real networks
+(a checkpoint trained for a few steps here; the accuracy targets are measured by
+benchmarks/calibration.py on the shipped checkpoint), the exact fit, JSON and the plot."""
+
+import json
+
+import cv2
+import pytest
+
+from mapping_service.cli import main
+from model.depth_trainer import train
+
+
+@pytest.fixture(scope="module")
+def checkpoint(simulated, tmp_path_factory):
+    path = tmp_path_factory.mktemp("ckpt") / "depth.pt"
+    train(simulated.request.out, path, "tiny", epochs=1, batch_size=2, max_steps=2)
+    return path
+
+
+def test_calibrate_prints_the_camera_as_json_and_draws_the_plot(
+    simulated, checkpoint, tmp_path, capsys
+):
+    folder = simulated.folders[0]
+    plot = tmp_path / "cal.png"
+    code = main(
+        [
+            "calibrate",
+            str(folder / "video.mp4"),
+            "--gps",
+            str(folder / "gps.csv"),
+            "--checkpoint",
+            str(checkpoint),
+            "--json",
+            "--plot",
+            str(plot),
+        ]
+    )
+    assert code == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in (
+        "fx",
+        "fy",
+        "cx",
+        "cy",
+        "width",
+        "height",
+        "verdict",
+        "frames_used",
+        "frames_total",
+        "rz_min",
+        "camera_height_m",
+        "pitch_deg",
+        "roll_deg",
+    ):
+        assert key in out
+    assert (out["width"], out["height"]) == (480, 320)
+    assert out["frames_total"] == 23  # 24 frames at 10 fps: pairs (i, i + 1)
+    assert out["verdict"] in ("calibrated", "low_confidence", "insufficient_rotation")
+    assert out["gps_scale"] > 0
+    image = cv2.imread(str(plot))
+    assert image is not None and image.shape == (480, 720, 3)
+
+
+def test_calibrate_explains_a_missing_file(tmp_path, capsys):
+    assert main(["calibrate", str(tmp_path / "nope.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert "nope.mp4" in err and "Traceback" not in err

@@ -101,11 +101,10 @@ def _calibrate(args: argparse.Namespace) -> int:
     from geometry.geodesy import LocalENU
     from geometry.gps_track import GpsFormatError, read_track
     from mapping_service.camera_calibration import calibrate_frames
-    from model.inference import NetworkCameraEstimator
-    from model.segment_data import decode_video
+    from model.inference import NetworkCameraEstimator, read_frames
 
     try:
-        frames, fps, _ = decode_video(Path(args.video))
+        frames, fps = read_frames(Path(args.video))
         track = read_track(Path(args.gps)) if args.gps else None
         estimator = NetworkCameraEstimator(args.checkpoint)
     except (FileNotFoundError, ValueError, GpsFormatError) as err:

@@ -15,8 +15,17 @@ import torch
 
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
+from model.segment_data import decode_video
+
+__all__ = ["CameraEstimator", "NetworkCameraEstimator", "PairMotion", "read_frames"]
 
 DEFAULT_DEPTH_CHECKPOINT = Path(__file__).parent / "checkpoints" / "depth_tiny.pt"
+
+
+def read_frames(path: Path) -> tuple[np.ndarray, float]:
+    """All frames ``(N, H, W, 3) uint8`` of a video file and its frame rate."""
+    frames, fps, _ = decode_video(Path(path))
+    return frames, fps
 
 
 @dataclass(frozen=True)

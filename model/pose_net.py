@@ -23,7 +23,6 @@ from torch import nn
 from model.camera_ops import se3_from_axis_angle
 from model.resnet import ResNet18
 
-
 FORWARD_PRIOR_M = 1.5  # initial translation along the optical axis per pair
 
 

@@ -42,17 +42,21 @@ def imported_modules(source: str) -> set[str]:
     return names
 
 
-def violations(package: str, source: str) -> set[str]:
+#: The one `lanemap` command has a `train` subcommand (ARCHITECTURE.md, CLI), which drives the
+#: training loop itself; everything else in the service reaches the networks through
+#: model.inference.
+TRAINING_ENTRY = ("mapping_service/cli.py", "model.depth_trainer")
+
+
+def violations(package: str, source: str, path: str = "") -> set[str]:
     bad = set()
     for name in imported_modules(source):
         top = name.split(".")[0]
         if top in FORBIDDEN.get(package, set()):
             bad.add(name)
-        if (
-            package == "mapping_service"
-            and top == "model"
-            and not name.startswith("model.inference")
-        ):
+        through_seam = name.startswith("model.inference")
+        training = path == TRAINING_ENTRY[0] and name.startswith(TRAINING_ENTRY[1])
+        if package == "mapping_service" and top == "model" and not (through_seam or training):
             bad.add(name)
     return bad
 
@@ -61,7 +65,10 @@ def violations(package: str, source: str) -> set[str]:
 def test_package_imports_respect_the_architecture(package):
     files = sorted((REPO / package).rglob("*.py"))
     assert files, f"package {package} has no modules"
-    found = {str(f.relative_to(REPO)): sorted(violations(package, f.read_text())) for f in files}
+    found = {}
+    for f in files:
+        rel = str(f.relative_to(REPO))
+        found[rel] = sorted(violations(package, f.read_text(), rel))
     assert {k: v for k, v in found.items() if v} == {}
 
 
@@ -73,6 +80,13 @@ def test_the_checker_catches_violations():
     }
     assert violations("mapping_service", "from model.depth import DepthNet") != set()
     assert violations("mapping_service", "from model.inference import LaneDetector") == set()
+    assert violations("mapping_service", "from model.depth_trainer import train") != set()
+    assert (
+        violations(
+            "mapping_service", "from model.depth_trainer import train", "mapping_service/cli.py"
+        )
+        == set()
+    )
     assert (
         violations("sim", "import numpy as np\nfrom geometry.camera import PinholeCamera") == set()
     )

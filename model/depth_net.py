@@ -20,6 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 
 MIN_DEPTH, MAX_DEPTH = 0.1, 80.0  # metres, as the Depth3DLane paper uses
+INITIAL_DISPARITY_LOGIT = -5.2  # depth_from_disparity(sigmoid(-5.2)) is about 15 m
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,12 @@ class DepthDecoder(nn.Module):
             cin = enc[-1] if i == 2 else dec[i + 1]
             self.up0.append(_ConvELU(cin, dec[i]))
             self.up1.append(_ConvELU(dec[i] + (enc[i - 1] if i > 0 else 0), dec[i]))
-            self.disp.append(nn.Sequential(nn.ReflectionPad2d(1), nn.Conv2d(dec[i], 1, 3)))
+            head = nn.Conv2d(dec[i], 1, 3)
+            # Start with the scene about 15 m away (sigmoid 0.005) rather than Monodepth2's
+            # 0.2 m: the pose net starts at metric forward motion (see pose_net), and depth
+            # that far off that motion makes every warp miss, so nothing would be learnt.
+            nn.init.constant_(head.bias, INITIAL_DISPARITY_LOGIT)
+            self.disp.append(nn.Sequential(nn.ReflectionPad2d(1), head))
 
     def forward(self, feats: list[torch.Tensor]) -> list[torch.Tensor]:
         x = feats[-1]

@@ -35,7 +35,7 @@ class DepthTrainingConfig:
     epochs: int
     lr: float = 1e-4
     weight_decay: float = 1e-2
-    gps_weight: float = 0.05
+    gps_weight: float = 0.5
     smoothness_weight: float = 1e-3
 
 

@@ -53,6 +53,11 @@ class NetworkCameraEstimator:
 
     def __init__(self, checkpoint: Path | None = None, device: str | None = None):
         path = Path(checkpoint) if checkpoint else DEFAULT_DEPTH_CHECKPOINT
+        if not path.exists():
+            raise FileNotFoundError(
+                f"no depth/pose checkpoint at {path}: train one with 'lanemap train depth' "
+                "and pass it with --checkpoint"
+            )
         run = load_run(path)
         self.size = run.config.size  # (W, H) the networks expect
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))

@@ -1,15 +1,16 @@
 """The pose network with an intrinsics head (MT-SfMLearner's design, Gordon et al.'s head).
 
 A ResNet-18 sees the target and source frames stacked (6 channels). Its decoder predicts the
-relative pose as an axis-angle rotation (scaled by 0.01, as in MT-SfMLearner, so training starts
-near identity) and a translation in metres, and from the spatial mean of its pre-activation
-features the intrinsics: focal lengths ``softplus(.) * [W, H]`` and principal point
-``(o + 0.5) * [W, H]``.
+relative pose as an axis-angle rotation and a translation in metres, and from the spatial mean
+of its pre-activation features the intrinsics: focal lengths ``softplus(.) * [W, H]`` and
+principal point ``(o + 0.5) * [W, H]``.
 
-The translation is not scaled by 0.01 as in MT-SfMLearner: there its scale is arbitrary, here
-the GPS-to-scale loss asks for metres (about 1.5 m per 0.1 s pair), which a 0.01 factor would
-put a hundred times further from the start. Its weights start small and its bias at 1.5 m
-straight ahead (a dashcam looks where the car drives), so training starts at a plausible motion.
+MT-SfMLearner scales the pose output by 0.01 so training starts near identity. Here the output
+layer's weights start small instead (the same start) and the output is not scaled: with a
+0.01 factor a 0.03 rad turn or a metric translation (about 1.5 m per 0.1 s pair, which the
+GPS-to-scale loss asks for) lies a hundred times further from the start, which hundreds of
+thousands of GPU iterations cover but a CPU budget does not. The translation's bias starts at
+1.5 m straight ahead (a dashcam looks where the car drives).
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ class PoseNet(nn.Module):
         h = F.relu(self.conv0(h))
         pre = self.conv1(h)
         motion = self.pose(F.relu(pre)).mean(dim=(2, 3))
-        axis_angle, translation = 0.01 * motion[:, :3], motion[:, 3:]
+        axis_angle, translation = motion[:, :3], motion[:, 3:]
         bottleneck = pre.mean(dim=(2, 3))
         size = torch.tensor([W, H], dtype=x.dtype, device=x.device)
         focal = F.softplus(self.focal(bottleneck)) * size

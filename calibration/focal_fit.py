@@ -83,6 +83,7 @@ class FocalFit:
     frames_total: int
     rz_min: float
     max_abs_rz: float  # the largest |r_z| seen, also when too small to fit
+    used: np.ndarray  # (N,) bool over the observations: which pairs the fit counted
 
 
 def objective(f: np.ndarray, f_hat: np.ndarray, rz: np.ndarray, width: int) -> np.ndarray:
@@ -121,15 +122,13 @@ def fit_focal(
     """
     f_hat = np.asarray(obs.f_hat, dtype=float)
     rz = np.asarray(obs.rz, dtype=float)
-    spans = obs.spans
     good = np.isfinite(f_hat) & np.isfinite(rz) & (f_hat > 0)
-    f_hat, rz, spans = f_hat[good], rz[good], spans[good]
-    max_rz = float(np.abs(rz).max()) if len(rz) else 0.0
-    threshold = np.maximum(rz_min * spans / REFERENCE_SPAN_S, 1e-9)
-    used = np.abs(rz) >= threshold
+    max_rz = float(np.abs(rz[good]).max()) if good.any() else 0.0
+    threshold = np.maximum(rz_min * obs.spans / REFERENCE_SPAN_S, 1e-9)
+    used = good & (np.abs(np.nan_to_num(rz)) >= threshold)
     total = len(obs.f_hat)
     if not used.any():
-        return FocalFit(None, float("nan"), None, 0, total, rz_min, max_rz)
+        return FocalFit(None, float("nan"), None, 0, total, rz_min, max_rz, used)
     a, r = f_hat[used], rz[used]
     lo, hi = bounds if bounds is not None else (0.1 * obs.width, 10.0 * obs.width)
     cand = breakpoints(a, r, obs.width)
@@ -157,4 +156,5 @@ def fit_focal(
         total,
         rz_min,
         max_rz,
+        used,
     )

@@ -8,7 +8,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from calibration.focal_fit import FocalObservations, fit_focal
+from calibration.focal_fit import FocalFit, FocalObservations, fit_focal
 from calibration.mounting import GroundPlane, RobustValue, robust_value, yaw_from_travel
 
 MIN_FRAMES = 10  # pairs above the threshold needed for a confident focal length
@@ -79,14 +79,16 @@ def calibrate_segment(
     planes: list[GroundPlane | None],
     straight_travel_cam: np.ndarray,
     rz_min: float = 0.03,
+    fit: FocalFit | None = None,
 ) -> SegmentCalibration:
     """Combine per-frame network outputs into one camera.
 
     ``principal_points`` (N, 2) px per frame; ``planes`` the road plane fitted to each frame's
     metric depth; ``straight_travel_cam`` (M, 3) camera-frame translations of pairs driven
-    straight (for the yaw offset).
+    straight (for the yaw offset). ``fit``: the focal fit of ``focal``, if the caller already
+    made it.
     """
-    fit = fit_focal(focal, rz_min=rz_min)
+    fit = fit if fit is not None else fit_focal(focal, rz_min=rz_min)
     pp = np.asarray(principal_points, dtype=float).reshape(-1, 2)
     cx, cy = (float(np.median(pp[:, i])) for i in range(2))
     good = [p for p in planes if p is not None]

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calibration.focal_fit import FocalObservations
+from calibration.focal_fit import FocalObservations, fit_focal
 from calibration.mounting import fit_ground_plane
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
 from geometry.camera import PinholeCamera
@@ -72,15 +72,16 @@ def calibrate_frames(
         ok = np.isfinite(gps) & (pred > 1e-3) & (gps > 0.2)
         scale = float(np.median(gps[ok] / pred[ok])) if ok.any() else None
     obs = FocalObservations(f_hat, rz, w, span_s=k / fps)
-    f_guess = float(np.median(f_hat))
+    # Back-project the road with the fitted focal length (the per-pair median if none).
+    fit = fit_focal(obs, rz_min=rz_min)
+    f_road = fit.focal or float(np.median(f_hat))
     camera = PinholeCamera(
-        f_guess, f_guess, float(np.median(pp[:, 0])), float(np.median(pp[:, 1])), w, h
+        f_road, f_road, float(np.median(pp[:, 0])), float(np.median(pp[:, 1])), w, h
     )
     planes = []
     for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
         depth = estimator.depth(frames[i]) * (scale or 1.0)
         planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
     straight = travel[np.abs(rz) < STRAIGHT_RZ]
-    cal = calibrate_segment(obs, h, pp, planes, straight, rz_min=rz_min)
-    threshold = rz_min * (k / fps) / 0.1
-    return cal, CalibrationDiagnostics(rz, f_hat, np.abs(rz) >= threshold, scale)
+    cal = calibrate_segment(obs, h, pp, planes, straight, rz_min=rz_min, fit=fit)
+    return cal, CalibrationDiagnostics(rz, f_hat, fit.used, scale)

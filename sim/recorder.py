@@ -120,7 +120,9 @@ def _render_job(job: tuple[int, int]):
     )
     t_vehicle = float(np.interp(time_s, plan.trajectory.time, plan.trajectory.t))
     lanes = frame_lanes(world, plan.vehicle.camera, T_cam, s_cam, t_vehicle, d, frame.depth, lens)
-    cal = calibration_json(plan.vehicle, 0.0)
+    cal = _state.setdefault("calibrations", {}).get(seg)
+    if cal is None:  # the same camera for every frame of the segment
+        cal = _state["calibrations"][seg] = calibration_json(plan.vehicle, 0.0)
     truth = openlane_json(
         lanes, cal["intrinsic"], cal["extrinsic"], f"{plan.segment_id}/{k:06d}.jpg"
     )

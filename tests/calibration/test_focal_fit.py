@@ -38,6 +38,7 @@ def test_recovers_a_known_focal_length_despite_noise_and_outliers(f_true):
     fit = fit_focal(pool([obs, straight]))
     assert abs(fit.focal - f_true) / f_true < 0.03
     assert fit.frames_used <= 300 and fit.frames_total == 500
+    assert fit.used.sum() == fit.frames_used and not fit.used[300:].any()
 
 
 def test_finds_the_global_minimum_where_a_local_search_stops_early():

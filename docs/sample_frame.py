@@ -10,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from model.inference import read_frames
 from sim.recorder import SimulationRequest, simulate
-from sim.video import read_video
 
 COLOURS = {
     1: (255, 255, 255),
@@ -26,7 +26,7 @@ def main(out: Path = Path(__file__).parent / "sample-frame.png") -> None:
     with tempfile.TemporaryDirectory() as tmp:
         req = SimulationRequest(out=Path(tmp), preset="hills", seed=4, frames=31, depth=True)
         folder = simulate(req)[0]
-        frames, _ = read_video(folder / "video.mp4")
+        frames, _ = read_frames(folder / "video.mp4")
         k = 30
         lanes = json.loads((folder / "lanes" / f"{k:06d}.json").read_text())
         depth = np.load(folder / "depth" / f"{k:06d}.npz")["depth"].astype(np.float32)

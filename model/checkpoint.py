@@ -22,8 +22,3 @@ def load(path: Path) -> dict:
         return torch.load(Path(path), map_location="cpu", weights_only=True)
     except FileNotFoundError:
         raise FileNotFoundError(f"no checkpoint at {path}") from None
-
-
-def weights_only(payload: dict, keys: tuple[str, ...]) -> dict:
-    """A copy without the optimiser: what ships in the repository."""
-    return {k: v for k, v in payload.items() if k in keys}

@@ -38,17 +38,6 @@ def dilations(depth: int, stage: int) -> list[int]:
     return [pattern[i % len(pattern)] for i in range(n)]
 
 
-class ChannelsLastNorm(nn.Module):
-    """LayerNorm over the channels of an (B, C, H, W) tensor."""
-
-    def __init__(self, dim: int):
-        super().__init__()
-        self.norm = nn.LayerNorm(dim, eps=1e-6)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.norm(x.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)
-
-
 def _drop_path(x: torch.Tensor, p: float, training: bool) -> torch.Tensor:
     if p == 0.0 or not training:
         return x

@@ -73,9 +73,3 @@ def fbm(
         amp *= gain
         wavelength *= 0.5
     return out / np.float32(total)
-
-
-def hash01(values: np.ndarray, seed: int) -> np.ndarray:
-    """Uniform [0, 1) value per integer in ``values`` (e.g. one random number per dash)."""
-    v = np.asarray(values, dtype=np.int64)
-    return _hash(v, np.zeros_like(v), seed)

@@ -1,4 +1,7 @@
-"""H.264 in MP4, written frame by frame the way a dashcam does (PyAV's bundled libx264)."""
+"""H.264 in MP4, written frame by frame the way a dashcam does (PyAV's bundled libx264).
+
+Reading videos back is ``model.inference.read_frames``: one decoder for the whole project.
+"""
 
 from __future__ import annotations
 
@@ -42,12 +45,3 @@ class VideoWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def read_video(path: Path) -> tuple[np.ndarray, float]:
-    """All frames ``(N, H, W, 3) uint8`` of a video and its frame rate (for tests and tools)."""
-    with av.open(str(path)) as container:
-        stream = container.streams.video[0]
-        fps = float(stream.average_rate)
-        frames = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
-    return np.stack(frames), fps

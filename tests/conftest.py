@@ -12,6 +12,22 @@ from sim.recorder import SegmentPlan, SimulationRequest, plan_segments, simulate
 from sim.world import World, generate_world
 
 REPO = Path(__file__).resolve().parents[1]
+#: The keys issue 3 requires of a calibration's JSON (``lanemap calibrate --json``).
+CALIBRATION_JSON_KEYS = (
+    "fx",
+    "fy",
+    "cx",
+    "cy",
+    "width",
+    "height",
+    "verdict",
+    "frames_used",
+    "frames_total",
+    "rz_min",
+    "camera_height_m",
+    "pitch_deg",
+    "roll_deg",
+)
 SHARED_DATA = REPO.parent / "shared" / "data"
 
 

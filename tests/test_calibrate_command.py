@@ -9,6 +9,7 @@ import pytest
 
 from mapping_service.cli import main
 from model.depth_trainer import train
+from tests.conftest import CALIBRATION_JSON_KEYS
 
 
 @pytest.fixture(scope="module")
@@ -38,21 +39,7 @@ def test_calibrate_prints_the_camera_as_json_and_draws_the_plot(
     )
     assert code == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    for key in (
-        "fx",
-        "fy",
-        "cx",
-        "cy",
-        "width",
-        "height",
-        "verdict",
-        "frames_used",
-        "frames_total",
-        "rz_min",
-        "camera_height_m",
-        "pitch_deg",
-        "roll_deg",
-    ):
+    for key in CALIBRATION_JSON_KEYS:
         assert key in out
     assert (out["width"], out["height"]) == (480, 320)
     assert out["frames_total"] == 23  # 24 frames at 10 fps: pairs (i, i + 1)

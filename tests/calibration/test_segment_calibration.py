@@ -8,6 +8,7 @@ from calibration.mounting import fit_ground_plane
 from calibration.segment_calibration import Verdict, calibrate_segment
 from geometry.camera import mount_rotation, mount_transform
 from geometry.transforms import se3_inverse, transform_points
+from tests.conftest import CALIBRATION_JSON_KEYS
 
 W, H = 480, 320
 
@@ -47,22 +48,7 @@ def test_a_turning_segment_is_calibrated_with_its_mounting():
     assert cal.roll_deg.value == pytest.approx(-0.8, abs=0.1)
     assert cal.yaw_deg.value == pytest.approx(1.2, abs=0.05)
     out = json.loads(json.dumps(cal.to_json()))
-    for key in (
-        "fx",
-        "fy",
-        "cx",
-        "cy",
-        "width",
-        "height",
-        "verdict",
-        "frames_used",
-        "frames_total",
-        "rz_min",
-        "camera_height_m",
-        "pitch_deg",
-        "roll_deg",
-        "K",
-    ):
+    for key in (*CALIBRATION_JSON_KEYS, "K"):
         assert key in out
     assert out["verdict"] == "calibrated"
 

@@ -7,8 +7,8 @@ import numpy as np
 import torch
 
 from model.camera_ops import synthesize
+from model.inference import read_frames
 from model.losses import photometric_error
-from sim.video import read_video
 
 
 def _load(folder, k):
@@ -18,7 +18,7 @@ def _load(folder, k):
 
 def test_true_camera_reconstructs_the_target_and_a_wrong_focal_length_does_not(simulated):
     folder = simulated.folders[0]
-    frames, _ = read_video(folder / "video.mp4")
+    frames, _ = read_frames(folder / "video.mp4")
     poses = json.loads((folder / "poses.json").read_text())["frames"]
     K = np.array(json.loads((folder / "calibration.json").read_text())["intrinsic"])
     t, s = 10, 11

@@ -10,11 +10,11 @@ from geometry.geodesy import LocalENU
 from geometry.openlane import cam_from_openlane_cam
 from geometry.polyline import point_to_polyline_distance
 from geometry.transforms import transform_points
+from model.inference import read_frames
 from sim.lane_truth import frame_lanes
 from sim.markings import Markings
 from sim.mesh import Material
 from sim.renderer import Renderer
-from sim.video import read_video
 
 
 def _render(simulated, seg: int, k: int):
@@ -56,7 +56,7 @@ def test_lane_points_fall_on_painted_marking_pixels(simulated):
     markings = Markings(simulated.world.section, simulated.world.seed)
     on_paint, on_paint_near, brighter, total = 0, 0, 0, 0
     for seg in (0, 1):
-        video, _ = read_video(simulated.folders[seg] / "video.mp4")
+        video, _ = read_frames(simulated.folders[seg] / "video.mp4")
         for k in range(0, 24, 4):
             _, plan, T_cam, s_cam, d, frame = _render(simulated, seg, k)
             t_veh = float(np.interp(plan.times[k], plan.trajectory.time, plan.trajectory.t))

@@ -8,7 +8,7 @@ import numpy as np
 
 from geometry.camera import PinholeCamera
 from geometry.openlane import cam_from_openlane_cam, lane_to_ego
-from sim.video import read_video
+from model.inference import read_frames
 
 OPENLANE_CATEGORIES = set(range(0, 13)) | {20, 21}
 
@@ -27,7 +27,7 @@ def test_layout(simulated):
 
 def test_video_decodes_as_h264_with_pyav_and_opencv(simulated):
     path = simulated.folders[0] / "video.mp4"
-    frames, fps = read_video(path)
+    frames, fps = read_frames(path)
     assert frames.shape == (24, 320, 480, 3)
     assert fps == 10.0
     import av

@@ -105,7 +105,7 @@ PRESETS: dict[str, Preset] = {
     "urban": Preset(
         name="urban",
         road=RoadShape(
-            2500.0, (25.0, 90.0), (80.0, 220.0), (20.0, 60.0), (10.0, 25.0), 0.03, (150.0, 300.0)
+            2500.0, (15.0, 50.0), (60.0, 160.0), (20.0, 50.0), (8.0, 20.0), 0.03, (150.0, 300.0)
         ),
         lanes_per_direction=(2, 3),
         lane_width=(3.0, 3.3),
@@ -114,7 +114,9 @@ PRESETS: dict[str, Preset] = {
         dash_pattern=((3.0, 6.0), (2.0, 4.0)),
         centre_styles=(10, 9, 7),
         speed_mps=(8.0, 15.0),
-        lateral_accel=3.5,
+        # Town corners are tight and taken briskly: at 15 m and 4 m/s^2 the car yaws about
+        # 0.05 rad per 0.1 s, the kind of turn the focal-length fit needs (r_z_min 0.03).
+        lateral_accel=4.0,
         relief=0.5,
         pole_spacing=30.0,
         building_density=5.0,

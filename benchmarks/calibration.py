@@ -5,9 +5,10 @@ from the training set's, then calibrates each with the depth/pose checkpoint and
 - a table like the paper's Table III: per r_z_min, median and 90th-percentile focal error,
   pairs used, and failures (no focal length, or off by more than 20 %);
 - per-pair versus per-segment focal error; depth AbsRel and delta<1.25 at metric scale (no
-  median scaling); camera height and pitch errors; seconds per segment.
+  median scaling); camera height and pitch errors; seconds per segment, and the time to
+  calibrate one 60 s segment at 10 fps (every pair, no subsampling).
 
-    python benchmarks/calibration.py [--checkpoint PATH] [--segments 20] [--frames 200]
+    python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
 """
 
 from __future__ import annotations
@@ -29,14 +30,18 @@ from model.inference import NetworkCameraEstimator
 from model.segment_data import decode_video
 from sim.recorder import SimulationRequest, simulate
 
-PRESETS = ("rural", "urban", "hills", "highway")
+# Unseen worlds (seeds 900+) weighted towards towns: a focal length needs turns of
+# r_z >= 0.03 rad per 0.1 s, which town corners give, country bends sometimes and motorways
+# never; segments that never turn that much are counted, not hidden.
+MIX = (("urban", 12), ("rural", 6), ("hills", 3), ("highway", 3))
 RZ_MINS = (0.0, 0.01, 0.02, 0.03)
 
 
 def ensure_segments(root: Path, segments: int, frames: int) -> list[Path]:
-    per = -(-segments // len(PRESETS))
+    total = sum(n for _, n in MIX)
     folders = []
-    for i, preset in enumerate(PRESETS):
+    for i, (preset, n) in enumerate(MIX):
+        per = max(1, round(n * segments / total))
         out = root / preset
         if not (out / "map.geojson").exists():
             simulate(
@@ -50,8 +55,15 @@ def ensure_segments(root: Path, segments: int, frames: int) -> list[Path]:
                     depth=True,
                 )
             )
-        folders += sorted((out / "segments").iterdir())
-    return folders[:segments]
+        folders += sorted((out / "segments").iterdir())[:per]
+    return folders
+
+
+def long_segment(root: Path, frames: int) -> Path:
+    out = root / "long"
+    if not (out / "map.geojson").exists():
+        simulate(SimulationRequest(out=out, preset="urban", seed=950, frames=frames))
+    return next((out / "segments").iterdir())
 
 
 def depth_errors(estimator, frames, folder: Path, count: int = 5) -> tuple[float, float]:
@@ -70,8 +82,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None)
     parser.add_argument("--data", default=str(Path(__file__).parent / ".data" / "calibration"))
-    parser.add_argument("--segments", type=int, default=20)
+    parser.add_argument("--segments", type=int, default=24)
     parser.add_argument("--frames", type=int, default=200)
+    parser.add_argument("--long-frames", type=int, default=600, help="the timed long segment")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
@@ -110,22 +123,30 @@ def main() -> None:
                 "pitch_error": abs(cal.pitch_deg.value - truth["pitch_deg"]),
             }
         )
+    folder = long_segment(Path(args.data), args.long_frames)
+    frames, fps, _ = decode_video(folder / "video.mp4")
+    start = time.perf_counter()
+    calibrate_frames(frames, fps, estimator, 0.03)
+    long_seconds = time.perf_counter() - start
     if args.json:
-        print(json.dumps(rows))
+        print(json.dumps({"segments": rows, "long_segment_seconds": long_seconds}))
         return
     print(f"Focal length on {len(rows)} unseen segments (errors in %)")
-    print(f"{'r_z_min':>8} {'median':>8} {'p90':>8} {'pairs used':>11} {'failures':>9}")
+    print("(no focal: the segment never turned r_z_min; off: a focal more than 20 % wrong)")
+    header = f"{'r_z_min':>8} {'median':>8} {'p90':>8} {'pairs used':>11} {'no focal':>9}"
+    print(f"{header} {'off':>5}")
     for r in RZ_MINS:
-        errs, used, fails = [], [], 0
+        errs, used, missing, off = [], [], 0, 0
         for row in rows:
             f, n = row["fits"][r]
             used.append(n)
-            if f is None or abs(f - row["f_true"]) / row["f_true"] > 0.2:
-                fails += 1
-            if f is not None:
-                errs.append(100 * abs(f - row["f_true"]) / row["f_true"])
+            if f is None:
+                missing += 1
+                continue
+            errs.append(100 * abs(f - row["f_true"]) / row["f_true"])
+            off += errs[-1] > 20.0
         med, p90 = (np.median(errs), np.percentile(errs, 90)) if errs else (np.nan, np.nan)
-        print(f"{r:8.2f} {med:8.1f} {p90:8.1f} {np.mean(used):11.1f} {fails:9d}")
+        print(f"{r:8.2f} {med:8.1f} {p90:8.1f} {np.mean(used):11.1f} {missing:9d} {off:5d}")
     m = {
         k: float(np.median([row[k] for row in rows]))
         for k in ("per_pair_error", "absrel", "delta125", "height_error", "pitch_error", "seconds")
@@ -144,6 +165,7 @@ def main() -> None:
         f"seconds per segment (median)        {m['seconds']:.1f} "
         f"({args.frames} frames at 10 fps, every pair)"
     )
+    print(f"one {len(frames) / fps:.0f} s segment at {fps:.0f} fps          {long_seconds:.1f} s")
 
 
 if __name__ == "__main__":

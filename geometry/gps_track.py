@@ -1,5 +1,6 @@
 """GPS tracks as vehicles upload them (CSV or GPX), with times relative to the first video
-frame, and what training and mapping need from them: positions and distances at any time."""
+frame, and what training and mapping need from them: positions, distances and turns at any
+time."""
 
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ class GpsTrack:
     lon: np.ndarray
     alt: np.ndarray  # metres (nan where unknown)
     speed_mps: np.ndarray  # nan where the file has none
+    course_deg: np.ndarray  # course over ground, clockwise from north; nan where none
 
     def enu(self, frame: LocalENU) -> np.ndarray:
         return frame.enu_from_geodetic(self.lat, self.lon, np.nan_to_num(self.alt))
@@ -44,6 +46,23 @@ class GpsTrack:
         at = lambda ts: np.stack([np.interp(ts, self.t, p[:, i]) for i in range(2)], 1)  # noqa: E731
         return np.linalg.norm(at(t1) - at(t0), axis=1)
 
+    def turned(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """How far the vehicle turned left (rad; right turns negative) between times t0 and
+        t1, from the receiver's course over ground (Doppler course is good to about a degree
+        above walking pace); nan without courses, below 2 m/s or outside the track."""
+        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+        if not np.isfinite(self.course_deg).all():
+            return np.full(np.broadcast(t0, t1).shape, np.nan)
+        left = np.unwrap(np.radians(-self.course_deg))
+        slow = np.where(self.speed_mps < 2.0, np.nan, 0.0)  # nan speeds leave courses alone
+
+        def at(ts):
+            return np.interp(ts, self.t, left, left=np.nan, right=np.nan) + np.interp(
+                ts, self.t, slow
+            )
+
+        return at(t1) - at(t0)
+
 
 def _check(t, lat, lon) -> None:
     if len(t) < 2:
@@ -55,24 +74,25 @@ def _check(t, lat, lon) -> None:
 
 
 def parse_csv(text: str) -> GpsTrack:
-    """CSV with a header ``t,lat,lon[,alt,speed,heading]``, t in seconds from the first frame."""
+    """CSV with a header ``t,lat,lon[,alt,speed,heading]``, t in seconds from the first frame,
+    heading the course over ground in degrees clockwise from north."""
     rows = list(csv.DictReader(io.StringIO(text)))
     if not rows or not {"t", "lat", "lon"} <= set(rows[0]):
         raise GpsFormatError("CSV GPS needs a header with at least the columns t,lat,lon")
     try:
         col = {
             k: np.array([float(r[k]) if r.get(k) not in (None, "") else np.nan for r in rows])
-            for k in ("t", "lat", "lon", "alt", "speed")
+            for k in ("t", "lat", "lon", "alt", "speed", "heading")
         }
     except ValueError as err:
         raise GpsFormatError(f"CSV GPS has a value that is not a number: {err}") from None
     _check(col["t"], col["lat"], col["lon"])
-    return GpsTrack(col["t"], col["lat"], col["lon"], col["alt"], col["speed"])
+    return GpsTrack(col["t"], col["lat"], col["lon"], col["alt"], col["speed"], col["heading"])
 
 
 def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
     """GPX 1.0 or 1.1 track points; times become seconds from ``start`` (default: the first
-    fix). GPX 1.0's ``speed`` element is read when present."""
+    fix). GPX 1.0's ``speed`` and ``course`` elements are read when present."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as err:
@@ -80,7 +100,7 @@ def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
     points = [el for el in root.iter() if el.tag.rsplit("}", 1)[-1] == "trkpt"]
     if not points:
         raise GpsFormatError("GPX has no track points (trkpt)")
-    lat, lon, alt, speed, stamps = [], [], [], [], []
+    lat, lon, alt, speed, course, stamps = [], [], [], [], [], []
     for p in points:
         child = {c.tag.rsplit("}", 1)[-1]: c.text for c in p}
         try:
@@ -91,10 +111,11 @@ def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
             raise GpsFormatError("every GPX track point needs lat, lon and a time") from None
         alt.append(float(child["ele"]) if child.get("ele") else np.nan)
         speed.append(float(child["speed"]) if child.get("speed") else np.nan)
+        course.append(float(child["course"]) if child.get("course") else np.nan)
     origin = start or stamps[0]
     t = np.array([(s - origin).total_seconds() for s in stamps])
     _check(t, np.array(lat), np.array(lon))
-    return GpsTrack(t, np.array(lat), np.array(lon), np.array(alt), np.array(speed))
+    return GpsTrack(*(np.array(v) for v in (t, lat, lon, alt, speed, course)))
 
 
 def read_track(path: Path) -> GpsTrack:

@@ -67,14 +67,17 @@ def _simulate(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from model.depth_trainer import train
+    from model.depth_trainer import export_weights, train
 
     with tqdm(unit="step", desc=f"train {args.what} ({args.config})", disable=args.quiet) as bar:
 
         def progress(step: int, record: dict) -> None:
             bar.update(1)
             bar.set_postfix(
-                epoch=record["epoch"], loss=f"{record['loss']:.4f}", gps=f"{record['gps']:.3f}"
+                epoch=record["epoch"],
+                loss=f"{record['loss']:.4f}",
+                gps=f"{record['gps']:.3f}",
+                turn=f"{record['turn']:.3f}",
             )
 
         try:
@@ -92,6 +95,9 @@ def _train(args: argparse.Namespace) -> int:
             print(f"lanemap train: {err}", file=sys.stderr)
             return 2
     print(f"{args.out}: epoch {run.epoch}, step {run.step}")
+    if args.export:
+        export_weights(run, Path(args.export))
+        print(f"{args.export}: weights for inference")
     return 0
 
 
@@ -179,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--batch-size", type=_positive(int), default=None)
     tr.add_argument("--max-steps", type=_positive(int), default=None)
     tr.add_argument("--resume", action="store_true", help="continue an existing --out")
+    tr.add_argument("--export", default=None, help="also write the weights alone to this file")
     tr.add_argument("--quiet", action="store_true")
     tr.set_defaults(func=_train)
 

@@ -49,20 +49,27 @@ def new_run(cfg: DepthTrainingConfig) -> DepthRun:
     return DepthRun(cfg, depth_net, pose_net, *_optimizer(cfg, depth_net, pose_net))
 
 
+def _weights(run: DepthRun) -> dict:
+    return {
+        "kind": "depth",
+        "config": config_to_dict(run.config),
+        "depth_net": run.depth_net.state_dict(),
+        "pose_net": run.pose_net.state_dict(),
+        "epoch": run.epoch,
+        "step": run.step,
+    }
+
+
 def save_run(run: DepthRun, path: Path) -> None:
-    checkpoint.save(
-        path,
-        {
-            "kind": "depth",
-            "config": config_to_dict(run.config),
-            "depth_net": run.depth_net.state_dict(),
-            "pose_net": run.pose_net.state_dict(),
-            "optimizer": run.optimizer.state_dict(),
-            "scheduler": run.scheduler.state_dict(),
-            "epoch": run.epoch,
-            "step": run.step,
-        },
-    )
+    """Everything needed to resume: weights, configuration, optimiser and schedule."""
+    state = {"optimizer": run.optimizer.state_dict(), "scheduler": run.scheduler.state_dict()}
+    checkpoint.save(path, {**_weights(run), **state})
+
+
+def export_weights(run: DepthRun, path: Path) -> None:
+    """The weights and configuration alone (no optimiser state): what inference loads, a
+    third of a resumable checkpoint's size."""
+    checkpoint.save(path, _weights(run))
 
 
 def load_run(path: Path) -> DepthRun:
@@ -102,7 +109,7 @@ def train(
     run.pose_net.to(device).train()
     segments = [load_segment(f, cfg.size) for f in find_segments(data)]
     loader = DataLoader(
-        TripletDataset(segments),
+        TripletDataset(segments, flip=True),
         batch_size=batch_size or cfg.batch_size,
         shuffle=True,
         drop_last=True,
@@ -126,6 +133,7 @@ def train(
                     "photometric": loss.photometric,
                     "smoothness": loss.smoothness,
                     "gps": loss.gps,
+                    "turn": loss.turn,
                     "seconds": time.perf_counter() - start,
                 }
                 log_file.write(json.dumps(record) + "\n")

@@ -3,7 +3,9 @@
 Loss per scale (full, 1/2, 1/4; each disparity upsampled to full size first, as Monodepth2
 does): the auto-masked per-pixel minimum photometric error over the previous and next frames,
 plus edge-aware smoothness weighted 1e-3 / 2^scale; averaged over scales; plus the GPS-to-scale
-loss on both pairs' translations, which makes depth and motion metric.
+loss on both pairs' translations, which makes depth and motion metric, and the GPS turn loss
+on both pairs' yaw (``model.losses.gps_turn``: our addition, so the pose net learns to turn,
+and so K, within a CPU budget).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from model.depth_net import (
     lite_mono_paper,
     lite_mono_tiny,
 )
-from model.losses import gps_scale, min_reprojection, smoothness
+from model.losses import gps_scale, gps_turn, min_reprojection, smoothness
 from model.pose_net import PoseNet, PoseNetConfig, pose_net_paper, pose_net_tiny
 
 
@@ -36,19 +38,21 @@ class DepthTrainingConfig:
     lr: float = 1e-4
     weight_decay: float = 1e-2
     gps_weight: float = 0.5
+    turn_weight: float = 0.05
     smoothness_weight: float = 1e-3
 
 
 def depth_config(name: str) -> DepthTrainingConfig:
     """The registered configurations: ``paper`` (Lite-Mono base, OpenLane's schedule) and
-    ``tiny`` (the same design, narrow, at 320x192, trainable on two CPU cores)."""
+    ``tiny`` (the same design, narrow, at 256x160, trainable on two CPU cores: a step of six
+    triplets takes about 0.85 s there, against 1.9 s at 320x192)."""
     if name == "paper":
         return DepthTrainingConfig(
             "paper", lite_mono_paper(), pose_net_paper(), (480, 320), batch_size=12, epochs=35
         )
     if name == "tiny":
         return DepthTrainingConfig(
-            "tiny", lite_mono_tiny(), pose_net_tiny(), (320, 192), batch_size=6, epochs=8
+            "tiny", lite_mono_tiny(), pose_net_tiny(), (256, 160), batch_size=6, epochs=6
         )
     raise ValueError(f"unknown depth config {name!r}; choose 'paper' or 'tiny'")
 
@@ -78,6 +82,7 @@ class LossBreakdown:
     photometric: float
     smoothness: float
     gps: float
+    turn: float
 
 
 def self_supervised_loss(
@@ -113,7 +118,16 @@ def self_supervised_loss(
         torch.cat([motion_prev.translation, motion_next.translation]),
         torch.cat([batch["distance_prev"], batch["distance_next"]]),
     )
-    total = (photo_total + smooth_total) / n + cfg.gps_weight * gps
+    # The previous frame's pair runs backwards in time: its forward turn is minus its yaw.
+    turn = gps_turn(
+        torch.cat([-motion_prev.axis_angle[:, 1], motion_next.axis_angle[:, 1]]),
+        torch.cat([batch["turn_prev"], batch["turn_next"]]),
+    )
+    total = (photo_total + smooth_total) / n + cfg.gps_weight * gps + cfg.turn_weight * turn
     return LossBreakdown(
-        total, (photo_total / n).item(), (smooth_total / n).item(), gps.detach().item()
+        total,
+        (photo_total / n).item(),
+        (smooth_total / n).item(),
+        gps.detach().item(),
+        turn.detach().item(),
     )

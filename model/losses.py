@@ -1,4 +1,5 @@
-"""Self-supervised losses of Monodepth2 / Lite-Mono, plus the GPS-to-scale loss.
+"""Self-supervised losses of Monodepth2 / Lite-Mono, plus the GPS-to-scale and GPS turn
+losses.
 
 Shapes: images ``(B, 3, H, W)`` in [0, 1], disparities ``(B, 1, H, W)``.
 """
@@ -10,6 +11,7 @@ import torch.nn.functional as F
 
 SSIM_WEIGHT = 0.85
 C1, C2 = 0.01**2, 0.03**2
+TURN_SCALE_RAD = 0.01  # a turn error of this size costs as much as a 100 % scale error
 
 
 def ssim_distance(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
@@ -66,3 +68,19 @@ def gps_scale(translation: torch.Tensor, gps_distance: torch.Tensor) -> torch.Te
     """
     ratio = translation.norm(dim=1) / gps_distance.clamp_min(1e-3)
     return ((ratio - 1.0) ** 2).mean()
+
+
+def gps_turn(yaw: torch.Tensor, gps_turn_rad: torch.Tensor) -> torch.Tensor:
+    """``mean(((yaw - turn) / 0.01 rad)^2)`` over the frame pairs whose GPS track has a course:
+    the predicted rotation about the camera's vertical axis (positive turning left, in the
+    forward direction of the pair) against the turn of the receiver's course over ground.
+
+    Ours, not the paper's: with OpenLane-scale training the photometric loss alone teaches
+    the pose net to turn; on a two-core budget its yaw stayed near zero (max 0.001 rad
+    against true turns of 0.03 after 1000 steps), and without turns there is no focal length
+    to learn. The course is in every upload's GPS, like the distances of the G2S loss."""
+    known = torch.isfinite(gps_turn_rad)
+    if not known.any():
+        return yaw.sum() * 0.0
+    err = (yaw[known] - gps_turn_rad[known]) / TURN_SCALE_RAD
+    return (err**2).mean()

@@ -2,7 +2,8 @@
 (the simulator's layout, which any folder of dashcam video + GPS can follow).
 
 A sample is a target frame with the frames ``k`` before and after it, k = the frame offset
-that spans about 0.1 s at the video's rate, and the GPS distance driven over each pair.
+that spans about 0.1 s at the video's rate, and the GPS distance driven and the GPS turn over
+each pair.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ class Segment:
     fps: float
     scale: tuple[float, float]  # training size / original size, in x and y
     distance_prev: np.ndarray  # (N,) metres driven from frame i-k to i (nan where unknown)
+    turn_prev: np.ndarray  # (N,) rad turned left from frame i-k to i (nan where unknown)
     offset: int  # k
 
 
@@ -56,12 +58,13 @@ def load_segment(folder: Path, size: tuple[int, int]) -> Segment:
     track = read_track(gps_path)
     k = pair_offset(fps)
     t = np.arange(len(frames)) / fps
-    dist = np.full(len(frames), np.nan)
+    dist, turn = np.full(len(frames), np.nan), np.full(len(frames), np.nan)
     enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
     covered = (t - k / fps >= track.t[0]) & (t <= track.t[-1])
     covered[:k] = False
     dist[covered] = track.travelled(t[covered] - k / fps, t[covered], enu)
-    return Segment(folder.name, frames, fps, (size[0] / w0, size[1] / h0), dist, k)
+    turn[covered] = track.turned(t[covered] - k / fps, t[covered])
+    return Segment(folder.name, frames, fps, (size[0] / w0, size[1] / h0), dist, turn, k)
 
 
 def find_segments(root: Path) -> list[Path]:
@@ -75,10 +78,14 @@ def find_segments(root: Path) -> list[Path]:
 
 class TripletDataset(Dataset):
     """(previous, target, next) frames as float tensors in [0, 1] and the GPS distances of the
-    two pairs; only targets whose both pairs have a GPS distance."""
+    two pairs (and their GPS turns, nan where the track has no course); only targets whose both
+    pairs have a GPS distance. With ``flip`` half the samples are mirrored left-right, all
+    three frames alike (a mirrored drive is a drive: its turns change side, so their sign
+    flips, and the principal point mirrors, which the networks predict anyway)."""
 
-    def __init__(self, segments: list[Segment]):
+    def __init__(self, segments: list[Segment], flip: bool = False):
         self.segments = segments
+        self.flip = flip
         self.index = []
         for s, seg in enumerate(segments):
             k = seg.offset
@@ -94,8 +101,12 @@ class TripletDataset(Dataset):
         seg = self.segments[s]
         k = seg.offset
 
+        mirror = self.flip and bool(torch.rand(()) < 0.5)
+        sign = -1.0 if mirror else 1.0
+
         def image(j):
-            return torch.from_numpy(seg.frames[j]).permute(2, 0, 1).float() / 255.0
+            t = torch.from_numpy(seg.frames[j]).permute(2, 0, 1).float() / 255.0
+            return t.flip(-1) if mirror else t
 
         return {
             "prev": image(i - k),
@@ -103,4 +114,6 @@ class TripletDataset(Dataset):
             "next": image(i + k),
             "distance_prev": torch.tensor(seg.distance_prev[i], dtype=torch.float32),
             "distance_next": torch.tensor(seg.distance_prev[i + k], dtype=torch.float32),
+            "turn_prev": torch.tensor(sign * seg.turn_prev[i], dtype=torch.float32),
+            "turn_next": torch.tensor(sign * seg.turn_prev[i + k], dtype=torch.float32),
         }

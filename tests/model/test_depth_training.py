@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from model.depth_net import DepthNet
-from model.depth_trainer import load_run, train
+from model.depth_trainer import export_weights, load_run, train
 from model.depth_training import depth_config, self_supervised_loss
 from model.pose_net import PoseNet
 from model.segment_data import TripletDataset, load_segment
@@ -74,3 +74,25 @@ def test_training_checkpoints_and_resumes(simulated, tmp_path):
     again = load_run(out)
     for a, b in zip(resumed.depth_net.state_dict().values(), again.depth_net.state_dict().values()):
         torch.testing.assert_close(a, b)
+    weights = tmp_path / "weights.pt"
+    export_weights(resumed, weights)
+    assert weights.stat().st_size < 0.6 * out.stat().st_size
+    shipped = load_run(weights)
+    for a, b in zip(resumed.pose_net.state_dict().values(), shipped.pose_net.state_dict().values()):
+        torch.testing.assert_close(a, b)
+
+
+def test_mirrored_samples_mirror_all_three_frames_alike(simulated):
+    seg = load_segment(simulated.folders[0], (160, 96))
+    plain, mirrored = TripletDataset([seg]), TripletDataset([seg], flip=True)
+    torch.manual_seed(0)
+    flips = []
+    for i in range(12):
+        a, b = plain[i], mirrored[i]
+        flipped = torch.equal(b["target"], a["target"].flip(-1))
+        assert flipped or torch.equal(b["target"], a["target"])
+        for key in ("prev", "next"):
+            assert torch.equal(b[key], a[key].flip(-1) if flipped else a[key])
+        assert b["distance_prev"] == a["distance_prev"]
+        flips.append(flipped)
+    assert 0 < sum(flips) < len(flips)

@@ -15,6 +15,8 @@ import numpy as np
 
 from geometry.geodesy import LocalENU
 
+COURSE_WINDOW_S = 1.0
+
 
 class GpsFormatError(ValueError):
     """The file is not a GPS track this module can read; the message says why."""
@@ -49,11 +51,13 @@ class GpsTrack:
     def turned(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
         """How far the vehicle turned left (rad; right turns negative) between times t0 and
         t1, from the receiver's course over ground (Doppler course is good to about a degree
-        above walking pace); nan without courses, below 2 m/s or outside the track."""
+        above walking pace), averaged over ``COURSE_WINDOW_S`` first: a 10 Hz receiver's
+        degree of noise would otherwise swamp the turn over 0.1 s (0.025 rad against turns of
+        0.03). Nan without courses, below 2 m/s or outside the track."""
         t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
         if not np.isfinite(self.course_deg).all():
             return np.full(np.broadcast(t0, t1).shape, np.nan)
-        left = np.unwrap(np.radians(-self.course_deg))
+        left = _moving_average(self.t, np.unwrap(np.radians(-self.course_deg)), COURSE_WINDOW_S)
         slow = np.where(self.speed_mps < 2.0, np.nan, 0.0)  # nan speeds leave courses alone
 
         def at(ts):
@@ -62,6 +66,14 @@ class GpsTrack:
             )
 
         return at(t1) - at(t0)
+
+
+def _moving_average(t: np.ndarray, x: np.ndarray, window_s: float) -> np.ndarray:
+    """The mean of ``x`` over the samples within ``window_s / 2`` of each sample's time."""
+    lo = np.searchsorted(t, t - window_s / 2, side="left")
+    hi = np.searchsorted(t, t + window_s / 2, side="right")
+    csum = np.concatenate([[0.0], np.cumsum(x)])
+    return (csum[hi] - csum[lo]) / (hi - lo)
 
 
 def _check(t, lat, lon) -> None:

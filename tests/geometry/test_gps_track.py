@@ -12,6 +12,30 @@ GPX = """<?xml version="1.0"?><gpx version="1.0" xmlns="http://www.topografix.co
 </trkseg></trk></gpx>"""
 
 
+def _circling(courses_deg, speeds):
+    rows = "".join(
+        f"{t}.0,52.0,5.0,0,{v},{c}\n" for t, (c, v) in enumerate(zip(courses_deg, speeds))
+    )
+    return parse_csv("t,lat,lon,alt,speed,heading\n" + rows)
+
+
+def test_turns_come_from_the_course_across_north_and_right_turns_are_negative():
+    # Turning left through north at 10 deg/s: course 20, 10, 0, 350, 340.
+    track = _circling([20, 10, 0, 350, 340], [8.0] * 5)
+    np.testing.assert_allclose(
+        track.turned(np.array([0.0, 1.5]), np.array([4.0, 1.6])), np.radians([40.0, 1.0])
+    )
+    right = _circling([340, 350, 0, 10, 20], [8.0] * 5)
+    assert right.turned(np.array([0.0]), np.array([4.0]))[0] == pytest.approx(-np.radians(40))
+    # Outside the track, or at walking pace where the course means little: unknown.
+    slow = _circling([20, 10, 0, 350, 340], [8.0, 8.0, 1.0, 8.0, 8.0])
+    assert np.isnan(track.turned(np.array([3.5]), np.array([4.5]))).all()
+    assert np.isnan(slow.turned(np.array([1.5]), np.array([1.6]))).all()
+    assert np.isfinite(slow.turned(np.array([3.1]), np.array([3.2]))).all()
+    # A file without courses (this GPX) gives no turns at all.
+    assert np.isnan(parse_gpx(GPX).turned(np.array([0.0]), np.array([1.0]))).all()
+
+
 def test_csv_and_distance_from_speed():
     track = parse_csv(CSV)
     assert track.t.tolist() == [0.0, 1.0] and track.speed_mps.tolist() == [10.0, 10.0]
@@ -49,3 +73,5 @@ def test_read_track_reads_the_simulator_files(simulated):
     a, b = read_track(folder / "gps.csv"), read_track(folder / "gps.gpx")
     np.testing.assert_allclose(a.lat, b.lat)
     np.testing.assert_allclose(np.diff(a.t), np.diff(b.t), atol=1e-3)
+    np.testing.assert_allclose(a.course_deg, b.course_deg)
+    assert np.isfinite(a.course_deg).all()

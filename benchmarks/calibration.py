@@ -117,6 +117,7 @@ def main() -> None:
                     for r, f in fits.items()
                 },
                 "per_pair_error": float(np.median(np.abs(diag.f_hat - f_true) / f_true)),
+                "head_error": float(np.median(np.abs(diag.f_head - f_true) / f_true)),
                 "absrel": absrel,
                 "delta125": d125,
                 "height_error": abs(cal.camera_height_m.value - truth["camera_height_m"]),
@@ -149,14 +150,23 @@ def main() -> None:
         print(f"{r:8.2f} {med:8.1f} {p90:8.1f} {np.mean(used):11.1f} {missing:9d} {off:5d}")
     m = {
         k: float(np.median([row[k] for row in rows]))
-        for k in ("per_pair_error", "absrel", "delta125", "height_error", "pitch_error", "seconds")
+        for k in (
+            "per_pair_error",
+            "head_error",
+            "absrel",
+            "delta125",
+            "height_error",
+            "pitch_error",
+            "seconds",
+        )
     }
     seg = [
         abs(row["fits"][0.03][0] - row["f_true"]) / row["f_true"]
         for row in rows
         if row["fits"][0.03][0] is not None
     ]
-    print(f"\nper-pair focal error (median)       {100 * m['per_pair_error']:.1f} %")
+    print(f"\nper-pair focal error, head (median)  {100 * m['head_error']:.1f} %")
+    print(f"per-pair focal error, search (median) {100 * m['per_pair_error']:.1f} %")
     print(f"per-segment focal error (median)    {100 * np.median(seg) if seg else np.nan:.1f} %")
     print(f"depth AbsRel / delta<1.25 (metric)  {m['absrel']:.3f} / {m['delta125']:.3f}")
     print(f"camera height error (median)        {m['height_error']:.3f} m")

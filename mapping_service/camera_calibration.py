@@ -1,6 +1,7 @@
 """Calibrating a segment's camera from its video: the networks behind ``model.inference``
-give per-pair motion, focal length and per-frame depth; ``calibration`` turns them into one
-camera with a verdict."""
+give per-pair motion, focal length (the photometric search over the networks' depth and
+motion; the intrinsics head's value is kept for comparison) and per-frame depth;
+``calibration`` turns them into one camera with a verdict."""
 
 from __future__ import annotations
 
@@ -19,12 +20,17 @@ BATCH = 16
 STRAIGHT_RZ = 0.004  # rad per pair: pairs turning less than this give the travel direction
 DEPTH_FRAMES = 24  # frames whose depth the ground plane is fitted to
 ROAD_MAX_DEPTH_M = 25.0
+#: Pairs turning by at least this fraction of r_z_min get a photometric focal search (a
+#: straight pair's search is flat); the others keep the intrinsics head's value, which the
+#: fit leaves out anyway.
+SEARCH_RZ_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
 class CalibrationDiagnostics:
     rz: np.ndarray  # per pair, rad
-    f_hat: np.ndarray  # per pair, px
+    f_hat: np.ndarray  # per pair, px: what the fit used (the search, or the head's if none)
+    f_head: np.ndarray  # per pair, px: the pose net's intrinsics head
     used: np.ndarray  # per pair, bool: counted in the focal fit
     gps_scale: float | None  # GPS distance / predicted translation (1 = metric already)
 
@@ -57,9 +63,16 @@ def calibrate_frames(
     motions = []
     for start in range(0, len(targets), BATCH):
         idx = targets[start : start + BATCH]
-        motions += estimator.motions([frames[i] for i in idx], [frames[i + k] for i in idx])
+        motions += estimator.motions(
+            [frames[i] for i in idx],
+            [frames[i + k] for i in idx],
+            focal_search_rz=SEARCH_RZ_FRACTION * rz_min,
+        )
     rz = np.array([m.yaw for m in motions])
-    f_hat = np.array([m.K[0, 0] for m in motions])
+    f_head = np.array([m.K[0, 0] for m in motions])
+    f_hat = np.array(
+        [h if m.focal_photometric is None else m.focal_photometric for m, h in zip(motions, f_head)]
+    )
     pp = np.array([[m.K[0, 2], m.K[1, 2]] for m in motions])
     translations = np.array([m.T_source_from_target[:3, 3] for m in motions])
     travel = np.array(
@@ -84,4 +97,4 @@ def calibrate_frames(
         planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
     straight = travel[np.abs(rz) < STRAIGHT_RZ]
     cal = calibrate_segment(obs, h, pp, planes, straight, rz_min=rz_min, fit=fit)
-    return cal, CalibrationDiagnostics(rz, f_hat, fit.used, scale)
+    return cal, CalibrationDiagnostics(rz, f_hat, f_head, fit.used, scale)

@@ -15,6 +15,7 @@ import torch
 
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
+from model.focal_search import photometric_focal
 from model.segment_data import decode_video
 
 __all__ = ["CameraEstimator", "NetworkCameraEstimator", "PairMotion", "read_frames"]
@@ -34,7 +35,8 @@ class PairMotion:
 
     T_source_from_target: np.ndarray  # (4, 4), metres
     axis_angle: np.ndarray  # (3,) camera frame, radians
-    K: np.ndarray  # (3, 3) in pixels of the original image
+    K: np.ndarray  # (3, 3) in pixels of the original image, from the intrinsics head
+    focal_photometric: float | None = None  # px of the original image, when searched for
 
     @property
     def yaw(self) -> float:
@@ -45,7 +47,12 @@ class PairMotion:
 class CameraEstimator(Protocol):
     def depth(self, image: np.ndarray) -> np.ndarray: ...
 
-    def motion(self, target: np.ndarray, source: np.ndarray) -> PairMotion: ...
+    def motions(
+        self,
+        targets: list[np.ndarray],
+        sources: list[np.ndarray],
+        focal_search_rz: float | None = None,
+    ) -> list[PairMotion]: ...
 
 
 class NetworkCameraEstimator:
@@ -77,15 +84,42 @@ class NetworkCameraEstimator:
         return cv2.resize(depth, (image.shape[1], image.shape[0]), interpolation=cv2.INTER_LINEAR)
 
     @torch.no_grad()
-    def motions(self, targets: list[np.ndarray], sources: list[np.ndarray]) -> list[PairMotion]:
-        out = self.pose_net(self._tensor(targets), self._tensor(sources))
+    def motions(
+        self,
+        targets: list[np.ndarray],
+        sources: list[np.ndarray],
+        focal_search_rz: float | None = None,
+    ) -> list[PairMotion]:
+        """The pose network's motion and K for each (target, source) pair; with
+        ``focal_search_rz`` also the photometric focal length (``model.focal_search``) of each
+        pair turning by at least that much (where a search has something to find)."""
+        target, source = self._tensor(targets), self._tensor(sources)
+        out = self.pose_net(target, source)
         h, w = targets[0].shape[:2]
-        scale = np.diag([w / self.size[0], h / self.size[1], 1.0])
+        sx, sy = self.size[0] / w, self.size[1] / h
+        focal: list[float | None] = [None] * len(targets)
+        if focal_search_rz is not None:
+            turning = torch.nonzero(out.axis_angle[:, 1].abs() >= focal_search_rz)[:, 0]
+            if len(turning):
+                t = target[turning]
+                depth = depth_from_disparity(self.depth_net(t)[0])
+                found = photometric_focal(
+                    t,
+                    source[turning],
+                    depth,
+                    out.K[turning],
+                    out.T_source_from_target[turning],
+                    aspect=sy / sx,
+                )
+                for i, f in zip(turning.tolist(), (found / sx).tolist()):
+                    focal[i] = f
+        scale = np.diag([1 / sx, 1 / sy, 1.0])
         return [
             PairMotion(
                 out.T_source_from_target[i].cpu().numpy().astype(float),
                 out.axis_angle[i].cpu().numpy().astype(float),
                 scale @ out.K[i].cpu().numpy().astype(float),
+                focal[i],
             )
             for i in range(len(targets))
         ]

@@ -64,3 +64,13 @@ def simulated(tmp_path_factory) -> Simulated:
     folders = simulate(req)
     world = generate_world(req.seed, req.preset)
     return Simulated(req, world, plan_segments(world, req), folders)
+
+
+@pytest.fixture(scope="session")
+def corner(tmp_path_factory) -> Path:
+    """A short town drive round a corner, with depth: seed 960 is in neither the training set
+    (100-105) nor the benchmark (900-903, 950); 36 of its 59 pairs turn by 0.03 rad or more."""
+    req = SimulationRequest(
+        out=tmp_path_factory.mktemp("corner"), preset="urban", seed=960, frames=60, depth=True
+    )
+    return simulate(req)[0]

@@ -3,9 +3,13 @@
 Records (once, cached under --data) segments of several presets with seeds and cameras apart
 from the training set's, then calibrates each with the depth/pose checkpoint and prints:
 - a table like the paper's Table III: per r_z_min, median and 90th-percentile focal error,
-  pairs used, and failures (no focal length, or off by more than 20 %);
-- per-pair versus per-segment focal error; depth AbsRel and delta<1.25 at metric scale (no
-  median scaling); camera height and pitch errors; seconds per segment, and the time to
+  pairs used, and failures (no focal length, or off by more than 20 %); r_z is the GPS turn,
+  and pairs turning less than 0.015 rad keep the intrinsics head's focal length (calibration
+  searches only from half of its r_z_min of 0.03), so the rows below 0.02 mix the two;
+- per-pair (intrinsics head and photometric search) versus per-segment focal error; depth
+  AbsRel and delta<1.25 at metric scale (no median scaling: the network's own metres, and
+  those scaled by the segment's GPS distance over the network's translation, as calibration
+  uses them); camera height and pitch errors; seconds per segment, and the time to
   calibrate one 60 s segment at 10 fps (every pair, no subsampling).
 
     python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
@@ -16,14 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from calibration.focal_fit import FocalObservations, fit_focal
 from geometry.frame_pairs import pair_offset
-from geometry.geodesy import LocalENU
 from geometry.gps_track import read_track
 from mapping_service.camera_calibration import calibrate_frames
 from model.inference import NetworkCameraEstimator
@@ -66,11 +68,13 @@ def long_segment(root: Path, frames: int) -> Path:
     return next((out / "segments").iterdir())
 
 
-def depth_errors(estimator, frames, folder: Path, count: int = 5) -> tuple[float, float]:
+def depth_errors(
+    estimator, frames, folder: Path, scale: float = 1.0, count: int = 5
+) -> tuple[float, float]:
     rel, delta = [], []
     for k in np.linspace(0, len(frames) - 1, count).astype(int):
         gt = np.load(folder / "depth" / f"{k:06d}.npz")["depth"].astype(np.float32)
-        pred = estimator.depth(frames[k])
+        pred = estimator.depth(frames[k]) * scale
         ok = (gt > 0.1) & (gt < 80.0)
         rel.append(np.abs(pred[ok] - gt[ok]) / gt[ok])
         ratio = np.maximum(pred[ok] / gt[ok], gt[ok] / pred[ok])
@@ -95,11 +99,8 @@ def main() -> None:
         f_true = truth["intrinsic"][0][0]
         frames, fps, _ = decode_video(folder / "video.mp4")
         track = read_track(folder / "gps.csv")
-        enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
         start = time.perf_counter()
-        cal, diag = calibrate_frames(
-            frames, fps, estimator, 0.03, partial(track.travelled, frame=enu)
-        )
+        cal, diag = calibrate_frames(frames, fps, estimator, 0.03, track)
         seconds = time.perf_counter() - start
         k = pair_offset(fps)
         fits = {
@@ -107,6 +108,7 @@ def main() -> None:
             for r in RZ_MINS
         }
         absrel, d125 = depth_errors(estimator, frames, folder)
+        absrel_gps, d125_gps = depth_errors(estimator, frames, folder, diag.gps_scale or 1.0)
         rows.append(
             {
                 "segment": folder.name,
@@ -120,6 +122,8 @@ def main() -> None:
                 "head_error": float(np.median(np.abs(diag.f_head - f_true) / f_true)),
                 "absrel": absrel,
                 "delta125": d125,
+                "absrel_gps": absrel_gps,
+                "delta125_gps": d125_gps,
                 "height_error": abs(cal.camera_height_m.value - truth["camera_height_m"]),
                 "pitch_error": abs(cal.pitch_deg.value - truth["pitch_deg"]),
             }
@@ -127,7 +131,7 @@ def main() -> None:
     folder = long_segment(Path(args.data), args.long_frames)
     frames, fps, _ = decode_video(folder / "video.mp4")
     start = time.perf_counter()
-    calibrate_frames(frames, fps, estimator, 0.03)
+    calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"))
     long_seconds = time.perf_counter() - start
     if args.json:
         print(json.dumps({"segments": rows, "long_segment_seconds": long_seconds}))
@@ -155,6 +159,8 @@ def main() -> None:
             "head_error",
             "absrel",
             "delta125",
+            "absrel_gps",
+            "delta125_gps",
             "height_error",
             "pitch_error",
             "seconds",
@@ -168,7 +174,9 @@ def main() -> None:
     print(f"\nper-pair focal error, head (median)  {100 * m['head_error']:.1f} %")
     print(f"per-pair focal error, search (median) {100 * m['per_pair_error']:.1f} %")
     print(f"per-segment focal error (median)    {100 * np.median(seg) if seg else np.nan:.1f} %")
-    print(f"depth AbsRel / delta<1.25 (metric)  {m['absrel']:.3f} / {m['delta125']:.3f}")
+    print(f"depth AbsRel / delta<1.25, network  {m['absrel']:.3f} / {m['delta125']:.3f}")
+    gps_depth = f"{m['absrel_gps']:.3f} / {m['delta125_gps']:.3f}"
+    print(f"  the same, scaled by GPS distance   {gps_depth}")
     print(f"camera height error (median)        {m['height_error']:.3f} m")
     print(f"camera pitch error (median)         {m['pitch_error']:.2f} deg")
     print(

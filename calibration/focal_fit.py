@@ -39,6 +39,13 @@ import numpy as np
 from geometry.frame_pairs import REFERENCE_SPAN_S
 
 _CHUNK = 2048  # candidate f values evaluated per vectorised step
+#: The focal lengths searched, in image widths: horizontal fields of view from 146 to 19
+#: degrees. Not wider, because the band grows as f^2: beyond about f = W^2 |r| / 2 (in pixels;
+#: 3500-5800 px for W = 480 and turns of 0.03-0.05 rad) every band contains every estimate,
+#: so L is zero there whatever the data, a minimum that says nothing. With 10 widths as the
+#: upper end, a 480 px wide segment whose estimates clustered round 500 px was fitted at
+#: 4680 px.
+DEFAULT_BOUNDS = (0.15, 3.0)
 
 
 @dataclass(frozen=True)
@@ -118,7 +125,7 @@ def fit_focal(
 ) -> FocalFit:
     """The exact global minimiser of L over the pairs that turn at least ``rz_min`` per 0.1 s.
 
-    ``bounds`` (px) limits the search; by default 0.1 to 10 image widths.
+    ``bounds`` (px) limits the search; by default ``DEFAULT_BOUNDS`` image widths.
     """
     f_hat = np.asarray(obs.f_hat, dtype=float)
     rz = np.asarray(obs.rz, dtype=float)
@@ -130,7 +137,7 @@ def fit_focal(
     if not used.any():
         return FocalFit(None, float("nan"), None, 0, total, rz_min, max_rz, used)
     a, r = f_hat[used], rz[used]
-    lo, hi = bounds if bounds is not None else (0.1 * obs.width, 10.0 * obs.width)
+    lo, hi = bounds if bounds is not None else tuple(b * obs.width for b in DEFAULT_BOUNDS)
     cand = breakpoints(a, r, obs.width)
     cand = np.unique(np.concatenate([[lo, hi], cand[(cand > lo) & (cand < hi)]]))
     values = objective(cand, a, r, obs.width)

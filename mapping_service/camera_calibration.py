@@ -14,6 +14,8 @@ from calibration.mounting import fit_ground_plane
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import pair_offset
+from geometry.geodesy import LocalENU
+from geometry.gps_track import GpsTrack
 from model.inference import CameraEstimator
 
 BATCH = 16
@@ -28,7 +30,8 @@ SEARCH_RZ_FRACTION = 0.5
 
 @dataclass(frozen=True)
 class CalibrationDiagnostics:
-    rz: np.ndarray  # per pair, rad
+    rz: np.ndarray  # per pair, rad: the GPS turn where known, else the pose net's yaw
+    net_rz: np.ndarray  # per pair, rad: the pose net's yaw
     f_hat: np.ndarray  # per pair, px: what the fit used (the search, or the head's if none)
     f_head: np.ndarray  # per pair, px: the pose net's intrinsics head
     used: np.ndarray  # per pair, bool: counted in the focal fit
@@ -51,15 +54,20 @@ def calibrate_frames(
     fps: float,
     estimator: CameraEstimator,
     rz_min: float = 0.03,
-    gps_distance=None,
+    track: GpsTrack | None = None,
 ) -> tuple[SegmentCalibration, CalibrationDiagnostics]:
-    """``frames (N, H, W, 3) uint8``. ``gps_distance(t0, t1)``, if given, returns metres driven
-    between times, and corrects the depth scale used for the camera height."""
+    """``frames (N, H, W, 3) uint8``; ``track``, the segment's GPS, if any. Its distances
+    correct the depth scale used for the camera height, and its turns (from the course, where
+    the file has one) are each pair's r_z: the networks' own yaw, on a camera whose focal
+    length they have not learnt, is off by as much as the focal length (measured: half the
+    true turn for a 1.08 W focal length), since only their product moves the image."""
     n, h, w = frames.shape[:3]
     k = pair_offset(fps)
     if n <= k:
         raise ValueError(f"a segment needs more than {k} frames at {fps} fps to be calibrated")
     targets = np.arange(0, n - k)
+    t0, t1 = targets / fps, (targets + k) / fps
+    gps_turn = track.turned(t0, t1) if track is not None else np.full(len(targets), np.nan)
     motions = []
     for start in range(0, len(targets), BATCH):
         idx = targets[start : start + BATCH]
@@ -67,8 +75,10 @@ def calibrate_frames(
             [frames[i] for i in idx],
             [frames[i + k] for i in idx],
             focal_search_rz=SEARCH_RZ_FRACTION * rz_min,
+            yaw=gps_turn[start : start + BATCH],
         )
-    rz = np.array([m.yaw for m in motions])
+    net_rz = np.array([m.yaw for m in motions])
+    rz = np.where(np.isfinite(gps_turn), gps_turn, net_rz)
     f_head = np.array([m.K[0, 0] for m in motions])
     f_hat = np.array(
         [h if m.focal_photometric is None else m.focal_photometric for m, h in zip(motions, f_head)]
@@ -79,8 +89,9 @@ def calibrate_frames(
         [-m.T_source_from_target[:3, :3].T @ m.T_source_from_target[:3, 3] for m in motions]
     )
     scale = None
-    if gps_distance is not None:
-        gps = gps_distance(targets / fps, (targets + k) / fps)
+    if track is not None:
+        enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
+        gps = track.travelled(t0, t1, enu)
         pred = np.linalg.norm(translations, axis=1)
         ok = np.isfinite(gps) & (pred > 1e-3) & (gps > 0.2)
         scale = float(np.median(gps[ok] / pred[ok])) if ok.any() else None
@@ -97,4 +108,4 @@ def calibrate_frames(
         planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
     straight = travel[np.abs(rz) < STRAIGHT_RZ]
     cal = calibrate_segment(obs, h, pp, planes, straight, rz_min=rz_min, fit=fit)
-    return cal, CalibrationDiagnostics(rz, f_hat, f_head, fit.used, scale)
+    return cal, CalibrationDiagnostics(rz, net_rz, f_hat, f_head, fit.used, scale)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from functools import partial
 from pathlib import Path
 
 
@@ -104,7 +103,6 @@ def _train(args: argparse.Namespace) -> int:
 def _calibrate(args: argparse.Namespace) -> int:
     import json
 
-    from geometry.geodesy import LocalENU
     from geometry.gps_track import GpsFormatError, read_track
     from mapping_service.camera_calibration import calibrate_frames
     from model.inference import NetworkCameraEstimator, read_frames
@@ -116,11 +114,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     except (FileNotFoundError, ValueError, GpsFormatError) as err:
         print(f"lanemap calibrate: {err}", file=sys.stderr)
         return 2
-    gps_distance = None
-    if track is not None:
-        enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
-        gps_distance = partial(track.travelled, frame=enu)
-    cal, diag = calibrate_frames(frames, fps, estimator, args.rz_min, gps_distance)
+    cal, diag = calibrate_frames(frames, fps, estimator, args.rz_min, track)
     if args.plot:
         from mapping_service.calibration_plot import draw_calibration
 

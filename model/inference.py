@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import torch
 
+from model.camera_ops import se3_from_axis_angle
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
 from model.focal_search import photometric_focal
@@ -52,6 +53,7 @@ class CameraEstimator(Protocol):
         targets: list[np.ndarray],
         sources: list[np.ndarray],
         focal_search_rz: float | None = None,
+        yaw: np.ndarray | None = None,
     ) -> list[PairMotion]: ...
 
 
@@ -89,27 +91,31 @@ class NetworkCameraEstimator:
         targets: list[np.ndarray],
         sources: list[np.ndarray],
         focal_search_rz: float | None = None,
+        yaw: np.ndarray | None = None,
     ) -> list[PairMotion]:
         """The pose network's motion and K for each (target, source) pair; with
         ``focal_search_rz`` also the photometric focal length (``model.focal_search``) of each
-        pair turning by at least that much (where a search has something to find)."""
+        pair turning by at least that much (where a search has something to find). ``yaw``
+        (rad per pair, nan where unknown), e.g. the GPS turn, replaces the network's yaw in
+        the search: a turn of r moves the image by about f * r, so the search can only split
+        that product into f and r as well as it knows r."""
         target, source = self._tensor(targets), self._tensor(sources)
         out = self.pose_net(target, source)
         h, w = targets[0].shape[:2]
         sx, sy = self.size[0] / w, self.size[1] / h
         focal: list[float | None] = [None] * len(targets)
         if focal_search_rz is not None:
-            turning = torch.nonzero(out.axis_angle[:, 1].abs() >= focal_search_rz)[:, 0]
+            axis_angle = out.axis_angle.clone()
+            if yaw is not None:
+                known = torch.as_tensor(yaw, dtype=axis_angle.dtype).to(axis_angle.device)
+                axis_angle[:, 1] = torch.where(known.isnan(), axis_angle[:, 1], known)
+            turning = torch.nonzero(axis_angle[:, 1].abs() >= focal_search_rz)[:, 0]
             if len(turning):
                 t = target[turning]
                 depth = depth_from_disparity(self.depth_net(t)[0])
+                T = se3_from_axis_angle(axis_angle[turning], out.translation[turning])
                 found = photometric_focal(
-                    t,
-                    source[turning],
-                    depth,
-                    out.K[turning],
-                    out.T_source_from_target[turning],
-                    aspect=sy / sx,
+                    t, source[turning], depth, out.K[turning], T, aspect=sy / sx
                 )
                 for i, f in zip(turning.tolist(), (found / sx).tolist()):
                     focal[i] = f

@@ -4,9 +4,7 @@ tolerances: focal length within 8 % (the 90th-percentile target), camera height 
 within twice the median targets (0.16 m, 1 degree)."""
 
 import json
-from functools import partial
 
-from geometry.geodesy import LocalENU
 from geometry.gps_track import read_track
 from mapping_service.camera_calibration import calibrate_frames
 from model.inference import DEFAULT_DEPTH_CHECKPOINT, NetworkCameraEstimator, read_frames
@@ -22,10 +20,7 @@ def test_the_shipped_checkpoint_calibrates_an_unseen_corner(corner):
     truth = json.loads((corner / "calibration.json").read_text())
     frames, fps = read_frames(corner / "video.mp4")
     track = read_track(corner / "gps.csv")
-    enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
-    cal, diag = calibrate_frames(
-        frames, fps, NetworkCameraEstimator(), 0.03, partial(track.travelled, frame=enu)
-    )
+    cal, diag = calibrate_frames(frames, fps, NetworkCameraEstimator(), 0.03, track)
     f_true = truth["intrinsic"][0][0]
     assert cal.verdict.value == "calibrated", cal.verdict
     assert abs(cal.fx - f_true) / f_true < 0.08

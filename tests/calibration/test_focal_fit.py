@@ -127,3 +127,13 @@ def test_pooling_needs_one_image_width():
     b = FocalObservations(np.ones(2), np.ones(2), 640)
     with pytest.raises(ValueError, match="width"):
         pool([a, b])
+
+
+def test_the_default_range_excludes_the_zone_where_every_band_covers_everything():
+    # W = 480, turns of 0.03-0.04 rad: beyond ~4000 px every band contains every estimate.
+    rng = np.random.default_rng(3)
+    rz = rng.uniform(0.03, 0.04, 30) * rng.choice([-1, 1], 30)
+    obs = FocalObservations(rng.normal(500.0, 60.0, 30), rz, 480)
+    assert objective(np.array([4500.0]), obs.f_hat, obs.rz, 480)[0] == 0.0
+    fit = fit_focal(obs)
+    assert abs(fit.focal - 500.0) < 50.0

@@ -19,8 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
+
+# Run as a script, this file's folder comes first on the path and its own name would hide the
+# ``calibration`` package.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 import numpy as np
 
@@ -37,6 +42,7 @@ from sim.recorder import SimulationRequest, simulate
 # never; segments that never turn that much are counted, not hidden.
 MIX = (("urban", 12), ("rural", 6), ("hills", 3), ("highway", 3))
 RZ_MINS = (0.0, 0.01, 0.02, 0.03)
+COMPLETE = ".complete"
 
 
 def ensure_segments(root: Path, segments: int, frames: int) -> list[Path]:
@@ -45,7 +51,7 @@ def ensure_segments(root: Path, segments: int, frames: int) -> list[Path]:
     for i, (preset, n) in enumerate(MIX):
         per = max(1, round(n * segments / total))
         out = root / preset
-        if not (out / "map.geojson").exists():
+        if not (out / COMPLETE).exists():  # recorded in full (an interrupted run is redone)
             simulate(
                 SimulationRequest(
                     out=out,
@@ -57,14 +63,16 @@ def ensure_segments(root: Path, segments: int, frames: int) -> list[Path]:
                     depth=True,
                 )
             )
+            (out / COMPLETE).touch()
         folders += sorted((out / "segments").iterdir())[:per]
     return folders
 
 
 def long_segment(root: Path, frames: int) -> Path:
     out = root / "long"
-    if not (out / "map.geojson").exists():
+    if not (out / COMPLETE).exists():
         simulate(SimulationRequest(out=out, preset="urban", seed=950, frames=frames))
+        (out / COMPLETE).touch()
     return next((out / "segments").iterdir())
 
 

@@ -52,7 +52,7 @@ def depth_config(name: str) -> DepthTrainingConfig:
         )
     if name == "tiny":
         return DepthTrainingConfig(
-            "tiny", lite_mono_tiny(), pose_net_tiny(), (256, 160), batch_size=6, epochs=6
+            "tiny", lite_mono_tiny(), pose_net_tiny(), (256, 160), batch_size=6, epochs=5
         )
     raise ValueError(f"unknown depth config {name!r}; choose 'paper' or 'tiny'")
 

@@ -34,17 +34,20 @@ class GpsTrack:
     def enu(self, frame: LocalENU) -> np.ndarray:
         return frame.enu_from_geodetic(self.lat, self.lon, np.nan_to_num(self.alt))
 
-    def travelled(self, t0: np.ndarray, t1: np.ndarray, frame: LocalENU) -> np.ndarray:
+    def travelled(
+        self, t0: np.ndarray, t1: np.ndarray, frame: LocalENU | None = None
+    ) -> np.ndarray:
         """Distance (m) driven between times t0 and t1: the integral of the reported speed
         where the track has speeds (Doppler speed is far less noisy than differences of
-        positions), else the distance between interpolated positions."""
+        positions), else the distance between interpolated positions, in ``frame`` (default:
+        a local frame at the first fix)."""
         t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
         if np.isfinite(self.speed_mps).all():
             fine = np.linspace(0.0, 1.0, 9)
             ts = t0[:, None] + (t1 - t0)[:, None] * fine
             v = np.interp(ts, self.t, self.speed_mps)
             return np.trapezoid(v, ts, axis=1)
-        p = self.enu(frame)
+        p = self.enu(frame or LocalENU(float(self.lat[0]), float(self.lon[0]), 0.0))
         at = lambda ts: np.stack([np.interp(ts, self.t, p[:, i]) for i in range(2)], 1)  # noqa: E731
         return np.linalg.norm(at(t1) - at(t0), axis=1)
 

@@ -14,7 +14,6 @@ from calibration.mounting import fit_ground_plane
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import pair_offset
-from geometry.geodesy import LocalENU
 from geometry.gps_track import GpsTrack
 from model.inference import CameraEstimator
 
@@ -90,8 +89,7 @@ def calibrate_frames(
     )
     scale = None
     if track is not None:
-        enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
-        gps = track.travelled(t0, t1, enu)
+        gps = track.travelled(t0, t1)
         pred = np.linalg.norm(translations, axis=1)
         ok = np.isfinite(gps) & (pred > 1e-3) & (gps > 0.2)
         scale = float(np.median(gps[ok] / pred[ok])) if ok.any() else None

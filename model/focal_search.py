@@ -16,7 +16,7 @@ import math
 
 import torch
 
-from model.camera_ops import backproject, project, sample
+from model.camera_ops import synthesize
 from model.losses import photometric_error
 
 COARSE = 17  # focal lengths from MIN_F to MAX_F times the width, evenly in log f
@@ -27,16 +27,14 @@ BORDER = 0.1  # fraction of the width left out each side: a turn shifts the view
 
 def _errors(target, source, depth, K, T, aspect, focals: torch.Tensor) -> torch.Tensor:
     """Photometric error ``(B, M)`` of rebuilding ``target`` with each of ``focals (B, M)``."""
-    B, _, H, W = target.shape
+    W = target.shape[-1]
     lo, hi = int(BORDER * W), W - int(BORDER * W)
     errs = []
     for m in range(focals.shape[1]):
         Km = K.clone()
         Km[:, 0, 0] = focals[:, m]
         Km[:, 1, 1] = focals[:, m] * aspect
-        uv, _ = project(backproject(depth, Km), Km, T)
-        rebuilt = sample(source, uv.view(B, H, W, 2))
-        err = photometric_error(rebuilt, target)[..., lo:hi]
+        err = photometric_error(synthesize(source, depth, Km, T), target)[..., lo:hi]
         errs.append(err.mean(dim=(1, 2, 3)))
     return torch.stack(errs, 1)
 

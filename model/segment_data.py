@@ -18,7 +18,6 @@ import torch
 from torch.utils.data import Dataset
 
 from geometry.frame_pairs import pair_offset
-from geometry.geodesy import LocalENU
 from geometry.gps_track import read_track
 
 
@@ -59,10 +58,9 @@ def load_segment(folder: Path, size: tuple[int, int]) -> Segment:
     k = pair_offset(fps)
     t = np.arange(len(frames)) / fps
     dist, turn = np.full(len(frames), np.nan), np.full(len(frames), np.nan)
-    enu = LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0)
     covered = (t - k / fps >= track.t[0]) & (t <= track.t[-1])
     covered[:k] = False
-    dist[covered] = track.travelled(t[covered] - k / fps, t[covered], enu)
+    dist[covered] = track.travelled(t[covered] - k / fps, t[covered])
     turn[covered] = track.turned(t[covered] - k / fps, t[covered])
     return Segment(folder.name, frames, fps, (size[0] / w0, size[1] / h0), dist, turn, k)
 

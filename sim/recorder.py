@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from sim.gps import record_gps, write_csv, write_gpx
+from sim.gps import GpsTrack, record_gps, write_csv, write_gpx
 from sim.ground_mesh import VIEW_RANGE
 from sim.lane_truth import frame_lanes, openlane_json
 from sim.lens import Lens
@@ -129,6 +129,18 @@ def _render_job(job: tuple[int, int]):
     return k, frame.rgb, frame.depth, truth
 
 
+def segment_gps(world: World, plan: SegmentPlan) -> GpsTrack:
+    """What the segment's GPS receiver records over its frames (seeded by the plan)."""
+    return record_gps(
+        np.random.default_rng(plan.noise_seed),
+        plan.vehicle.gps,
+        plan.trajectory,
+        float(plan.times[-1]) + 1e-3,
+        plan.vehicle.height_m,
+        world.enu,
+    )
+
+
 def simulate(req: SimulationRequest, progress=None) -> list[Path]:
     """Writes ``req.out/map.geojson`` and ``req.out/segments/<id>/...``; returns the segment
     folders. ``progress(n)`` is called with the number of frames just finished."""
@@ -175,15 +187,7 @@ def _write_segment(world, req, plan: SegmentPlan, index: int, pool, progress) ->
                 )
             if progress:
                 progress(1)
-    rng = np.random.default_rng(plan.noise_seed)
-    track = record_gps(
-        rng,
-        plan.vehicle.gps,
-        plan.trajectory,
-        float(plan.times[-1]) + 1e-3,
-        plan.vehicle.height_m,
-        world.enu,
-    )
+    track = segment_gps(world, plan)
     write_csv(track, folder / "gps.csv")
     write_gpx(track, folder / "gps.gpx", plan.recorded_at, plan.segment_id)
     write_json(

@@ -10,8 +10,8 @@ from scipy.spatial.transform import Rotation
 
 from geometry.gps_track import parse_csv
 from model.losses import gps_turn
-from sim.gps import record_gps, write_csv
-from sim.recorder import SimulationRequest, plan_segments
+from sim.gps import write_csv
+from sim.recorder import SimulationRequest, plan_segments, segment_gps
 from sim.world import generate_world
 
 
@@ -20,15 +20,8 @@ def test_the_gps_course_turn_matches_the_cameras_yaw_between_frames(tmp_path):
     req = SimulationRequest(out=Path("unused"), preset="urban", seed=11, segments=6, frames=200)
     true, gps = [], []
     for plan in plan_segments(world, req):
-        track = record_gps(
-            np.random.default_rng(plan.noise_seed),
-            plan.vehicle.gps,
-            plan.trajectory,
-            float(plan.times[-1]) + 1e-3,
-            plan.vehicle.height_m,
-            world.enu,
-        )
-        write_csv(track, tmp_path / "gps.csv")  # through the file, as uploads arrive
+        # Through the file, as uploads arrive.
+        write_csv(segment_gps(world, plan), tmp_path / "gps.csv")
         parsed = parse_csv((tmp_path / "gps.csv").read_text())
         cams = [
             plan.trajectory.T_enu_from_ego(float(t)) @ plan.vehicle.T_ego_from_cam

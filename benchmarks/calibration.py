@@ -3,10 +3,11 @@
 Records (once, cached under --data) segments of several presets with seeds and cameras apart
 from the training set's, then calibrates each with the depth/pose checkpoint and prints:
 - a table like the paper's Table III: per r_z_min, median and 90th-percentile focal error,
-  pairs used, and failures (no focal length, or off by more than 20 %); r_z is the GPS turn,
-  and pairs turning less than 0.015 rad keep the intrinsics head's focal length (calibration
-  searches only from half of its r_z_min of 0.03), so the rows below 0.02 mix the two;
-- per-pair (intrinsics head and photometric search) versus per-segment focal error; depth
+  pairs used, and failures (no focal length, or off by more than 20 %); r_z is the GPS turn
+  and each pair's focal length the one at which the tracked features turned as far
+  (``calibration.turn_focal``);
+- per-pair (that, and the intrinsics head's, over the pairs turning 0.03 rad or more) versus
+  per-segment focal error; depth
   AbsRel and delta<1.25 at metric scale (no median scaling: the network's own metres, and
   those scaled by the segment's GPS distance over the network's translation, as calibration
   uses them); camera height and pitch errors; seconds per segment, and the time to
@@ -115,6 +116,7 @@ def main() -> None:
             r: fit_focal(FocalObservations(diag.f_hat, diag.rz, truth["width"], k / fps), r)
             for r in RZ_MINS
         }
+        turning = (np.abs(diag.rz) >= 0.03) & np.isfinite(diag.f_hat)
         absrel, d125 = depth_errors(estimator, frames, folder)
         absrel_gps, d125_gps = depth_errors(estimator, frames, folder, diag.gps_scale or 1.0)
         rows.append(
@@ -126,8 +128,12 @@ def main() -> None:
                     r: (None if f.focal is None else f.focal, f.frames_used)
                     for r, f in fits.items()
                 },
-                "per_pair_error": float(np.median(np.abs(diag.f_hat - f_true) / f_true)),
-                "head_error": float(np.median(np.abs(diag.f_head - f_true) / f_true)),
+                "per_pair_error": float(np.nanmedian(np.abs(diag.f_hat[turning] - f_true) / f_true))
+                if turning.any()
+                else np.nan,
+                "head_error": float(np.median(np.abs(diag.f_head[turning] - f_true) / f_true))
+                if turning.any()
+                else np.nan,
                 "absrel": absrel,
                 "delta125": d125,
                 "absrel_gps": absrel_gps,
@@ -161,7 +167,7 @@ def main() -> None:
         med, p90 = (np.median(errs), np.percentile(errs, 90)) if errs else (np.nan, np.nan)
         print(f"{r:8.2f} {med:8.1f} {p90:8.1f} {np.mean(used):11.1f} {missing:9d} {off:5d}")
     m = {
-        k: float(np.median([row[k] for row in rows]))
+        k: float(np.nanmedian([row[k] for row in rows]))
         for k in (
             "per_pair_error",
             "head_error",
@@ -180,7 +186,7 @@ def main() -> None:
         if row["fits"][0.03][0] is not None
     ]
     print(f"\nper-pair focal error, head (median)  {100 * m['head_error']:.1f} %")
-    print(f"per-pair focal error, search (median) {100 * m['per_pair_error']:.1f} %")
+    print(f"per-pair focal error, turn (median)  {100 * m['per_pair_error']:.1f} %")
     print(f"per-segment focal error (median)    {100 * np.median(seg) if seg else np.nan:.1f} %")
     print(f"depth AbsRel / delta<1.25, network  {m['absrel']:.3f} / {m['delta125']:.3f}")
     gps_depth = f"{m['absrel_gps']:.3f} / {m['delta125_gps']:.3f}"

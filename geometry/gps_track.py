@@ -57,14 +57,27 @@ class GpsTrack:
         above walking pace), averaged over ``COURSE_WINDOW_S`` first: a 10 Hz receiver's
         degree of noise would otherwise swamp the turn over 0.1 s (0.025 rad against turns of
         0.03). Nan without courses, below 2 m/s or outside the track."""
-        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
         if not np.isfinite(self.course_deg).all():
             return np.full(np.broadcast(t0, t1).shape, np.nan)
-        left = _moving_average(self.t, np.unwrap(np.radians(-self.course_deg)), COURSE_WINDOW_S)
+        return self._smoothed_turn(np.unwrap(np.radians(-self.course_deg)), t0, t1)
+
+    def turned_from(
+        self, times: np.ndarray, heading: np.ndarray, t0: np.ndarray, t1: np.ndarray
+    ) -> np.ndarray:
+        """The turn (rad) between t0 and t1 of another heading signal (rad, left positive,
+        sampled at ``times``, e.g. one chained from the video) seen exactly as ``turned``
+        sees the course: sampled at the fixes and smoothed alike, so the two compare without
+        the smoothing's lag and blur."""
+        at_fixes = np.interp(self.t, times, heading, left=np.nan, right=np.nan)
+        return self._smoothed_turn(at_fixes, t0, t1)
+
+    def _smoothed_turn(self, left: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+        smooth = _moving_average(self.t, left, COURSE_WINDOW_S)
         slow = np.where(self.speed_mps < 2.0, np.nan, 0.0)  # nan speeds leave courses alone
 
         def at(ts):
-            return np.interp(ts, self.t, left, left=np.nan, right=np.nan) + np.interp(
+            return np.interp(ts, self.t, smooth, left=np.nan, right=np.nan) + np.interp(
                 ts, self.t, slow
             )
 
@@ -72,11 +85,14 @@ class GpsTrack:
 
 
 def _moving_average(t: np.ndarray, x: np.ndarray, window_s: float) -> np.ndarray:
-    """The mean of ``x`` over the samples within ``window_s / 2`` of each sample's time."""
+    """The mean of ``x`` over the samples within ``window_s / 2`` of each sample's time (nan
+    where the window holds a nan)."""
     lo = np.searchsorted(t, t - window_s / 2, side="left")
     hi = np.searchsorted(t, t + window_s / 2, side="right")
-    csum = np.concatenate([[0.0], np.cumsum(x)])
-    return (csum[hi] - csum[lo]) / (hi - lo)
+    csum = np.concatenate([[0.0], np.cumsum(np.nan_to_num(x))])
+    gaps = np.concatenate([[0], np.cumsum(np.isnan(x))])
+    mean = (csum[hi] - csum[lo]) / (hi - lo)
+    return np.where(gaps[hi] > gaps[lo], np.nan, mean)
 
 
 def _check(t, lat, lon) -> None:

@@ -19,8 +19,12 @@ GREY, GREEN, RED, BLACK = (170, 170, 170), (40, 160, 40), (40, 40, 220), (0, 0, 
 def draw_calibration(cal: SegmentCalibration, diag: CalibrationDiagnostics, path: Path) -> None:
     w, h = SIZE
     img = np.full((h, w, 3), 255, np.uint8)
-    rz_span = max(float(np.abs(diag.rz).max()) * 1.1, 2 * cal.rz_min, 1e-3)
-    f_lo, f_hi = np.percentile(diag.f_hat, [1, 99])
+    # Pairs without a focal length (straight ones, where the turn gives none) are not drawn.
+    shown = np.isfinite(diag.f_hat) & np.isfinite(diag.rz)
+    rz_span = max(float(np.abs(diag.rz[shown]).max(initial=0.0)) * 1.1, 2 * cal.rz_min, 1e-3)
+    f_lo, f_hi = 0.3 * cal.width, 2.0 * cal.width
+    if shown.any():
+        f_lo, f_hi = np.percentile(diag.f_hat[shown], [1, 99])
     if cal.fx is not None:
         f_lo, f_hi = min(f_lo, 0.7 * cal.fx), max(f_hi, 1.3 * cal.fx)
     f_lo, f_hi = f_lo - 0.05 * (f_hi - f_lo) - 1, f_hi + 0.05 * (f_hi - f_lo) + 1
@@ -45,7 +49,7 @@ def draw_calibration(cal: SegmentCalibration, diag: CalibrationDiagnostics, path
                 cv2.polylines(img, [pts], False, GREEN, 1, cv2.LINE_AA)
         cv2.line(img, tuple(px(-rz_span, f)), tuple(px(rz_span, f)), GREEN, 2, cv2.LINE_AA)
     for used in (False, True):
-        sel = diag.used == used
+        sel = shown & (diag.used == used)
         for p in px(diag.rz[sel], diag.f_hat[sel]):
             cv2.circle(img, tuple(int(c) for c in p), 2, GREEN if used else GREY, -1, cv2.LINE_AA)
     title = (f"f = {cal.fx:.1f} px" if cal.fx is not None else "no focal length") + (

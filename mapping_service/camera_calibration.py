@@ -1,10 +1,12 @@
 """Calibrating a segment's camera from its video: the networks behind ``model.inference``
-give per-pair motion, focal length (the photometric search over the networks' depth and
-motion; the intrinsics head's value is kept for comparison) and per-frame depth;
+give per-pair motion, the intrinsics head's focal length and per-frame depth; features tracked
+through ``model.inference`` and the GPS course give each turning pair's focal length
+(``calibration.turn_focal``; the head's value is what a track without courses falls back to);
 ``calibration`` turns them into one camera with a verdict."""
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,26 +14,23 @@ import numpy as np
 from calibration.focal_fit import FocalObservations, fit_focal
 from calibration.mounting import fit_ground_plane
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
+from calibration.turn_focal import focal_from_turns
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import pair_offset
 from geometry.gps_track import GpsTrack
-from model.inference import CameraEstimator
+from model.inference import CameraEstimator, track_features
 
 BATCH = 16
 STRAIGHT_RZ = 0.004  # rad per pair: pairs turning less than this give the travel direction
 DEPTH_FRAMES = 24  # frames whose depth the ground plane is fitted to
 ROAD_MAX_DEPTH_M = 25.0
-#: Pairs turning by at least this fraction of r_z_min get a photometric focal search (a
-#: straight pair's search is flat); the others keep the intrinsics head's value, which the
-#: fit leaves out anyway.
-SEARCH_RZ_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
 class CalibrationDiagnostics:
     rz: np.ndarray  # per pair, rad: the GPS turn where known, else the pose net's yaw
     net_rz: np.ndarray  # per pair, rad: the pose net's yaw
-    f_hat: np.ndarray  # per pair, px: what the fit used (the search, or the head's if none)
+    f_hat: np.ndarray  # per pair, px: what the fit used (from the turn; the head's if no course)
     f_head: np.ndarray  # per pair, px: the pose net's intrinsics head
     used: np.ndarray  # per pair, bool: counted in the focal fit
     gps_scale: float | None  # GPS distance / predicted translation (1 = metric already)
@@ -57,9 +56,11 @@ def calibrate_frames(
 ) -> tuple[SegmentCalibration, CalibrationDiagnostics]:
     """``frames (N, H, W, 3) uint8``; ``track``, the segment's GPS, if any. Its distances
     correct the depth scale used for the camera height, and its turns (from the course, where
-    the file has one) are each pair's r_z: the networks' own yaw, on a camera whose focal
-    length they have not learnt, is off by as much as the focal length (measured: half the
-    true turn for a 1.08 W focal length), since only their product moves the image."""
+    the file has one) are each pair's r_z and, against the image's own turn, its focal length:
+    the networks' own yaw, on a camera whose focal length they have not learnt, is off by as
+    much as the focal length (measured: half the true turn for a 1.08 W focal length), since
+    only their product moves the image. Without courses the pose net's yaw and the intrinsics
+    head's focal length are all there is."""
     n, h, w = frames.shape[:3]
     k = pair_offset(fps)
     if n <= k:
@@ -70,19 +71,18 @@ def calibrate_frames(
     motions = []
     for start in range(0, len(targets), BATCH):
         idx = targets[start : start + BATCH]
-        motions += estimator.motions(
-            [frames[i] for i in idx],
-            [frames[i + k] for i in idx],
-            focal_search_rz=SEARCH_RZ_FRACTION * rz_min,
-            yaw=gps_turn[start : start + BATCH],
-        )
+        motions += estimator.motions([frames[i] for i in idx], [frames[i + k] for i in idx])
     net_rz = np.array([m.yaw for m in motions])
     rz = np.where(np.isfinite(gps_turn), gps_turn, net_rz)
     f_head = np.array([m.K[0, 0] for m in motions])
-    f_hat = np.array(
-        [h if m.focal_photometric is None else m.focal_photometric for m, h in zip(motions, f_head)]
-    )
     pp = np.array([[m.K[0, 2], m.K[1, 2]] for m in motions])
+    principal_point = (float(np.median(pp[:, 0])), float(np.median(pp[:, 1])))
+    f_hat = f_head
+    if np.isfinite(gps_turn).any():
+        chain = np.arange(0, n, k)  # pairs end to end, so their turns add up to a heading
+        tracks = [track_features(frames[a], frames[b]) for a, b in itertools.pairwise(chain)]
+        turns = focal_from_turns(tracks, chain / fps, t0, t1, track, w, h, principal_point)
+        f_hat = turns.f_hat
     translations = np.array([m.T_source_from_target[:3, 3] for m in motions])
     travel = np.array(
         [-m.T_source_from_target[:3, :3].T @ m.T_source_from_target[:3, 3] for m in motions]
@@ -96,10 +96,8 @@ def calibrate_frames(
     obs = FocalObservations(f_hat, rz, w, span_s=k / fps)
     # Back-project the road with the fitted focal length (the per-pair median if none).
     fit = fit_focal(obs, rz_min=rz_min)
-    f_road = fit.focal or float(np.median(f_hat))
-    camera = PinholeCamera(
-        f_road, f_road, float(np.median(pp[:, 0])), float(np.median(pp[:, 1])), w, h
-    )
+    f_road = fit.focal or float(np.nanmedian(np.where(np.isfinite(f_hat), f_hat, f_head)))
+    camera = PinholeCamera(f_road, f_road, *principal_point, w, h)
     planes = []
     for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
         depth = estimator.depth(frames[i]) * (scale or 1.0)

@@ -13,13 +13,18 @@ import cv2
 import numpy as np
 import torch
 
-from model.camera_ops import se3_from_axis_angle
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
-from model.focal_search import photometric_focal
+from model.feature_tracks import track_features
 from model.segment_data import decode_video
 
-__all__ = ["CameraEstimator", "NetworkCameraEstimator", "PairMotion", "read_frames"]
+__all__ = [
+    "CameraEstimator",
+    "NetworkCameraEstimator",
+    "PairMotion",
+    "read_frames",
+    "track_features",
+]
 
 DEFAULT_DEPTH_CHECKPOINT = Path(__file__).parent / "checkpoints" / "depth_tiny.pt"
 
@@ -37,7 +42,6 @@ class PairMotion:
     T_source_from_target: np.ndarray  # (4, 4), metres
     axis_angle: np.ndarray  # (3,) camera frame, radians
     K: np.ndarray  # (3, 3) in pixels of the original image, from the intrinsics head
-    focal_photometric: float | None = None  # px of the original image, when searched for
 
     @property
     def yaw(self) -> float:
@@ -48,13 +52,7 @@ class PairMotion:
 class CameraEstimator(Protocol):
     def depth(self, image: np.ndarray) -> np.ndarray: ...
 
-    def motions(
-        self,
-        targets: list[np.ndarray],
-        sources: list[np.ndarray],
-        focal_search_rz: float | None = None,
-        yaw: np.ndarray | None = None,
-    ) -> list[PairMotion]: ...
+    def motions(self, targets: list[np.ndarray], sources: list[np.ndarray]) -> list[PairMotion]: ...
 
 
 class NetworkCameraEstimator:
@@ -86,46 +84,17 @@ class NetworkCameraEstimator:
         return cv2.resize(depth, (image.shape[1], image.shape[0]), interpolation=cv2.INTER_LINEAR)
 
     @torch.no_grad()
-    def motions(
-        self,
-        targets: list[np.ndarray],
-        sources: list[np.ndarray],
-        focal_search_rz: float | None = None,
-        yaw: np.ndarray | None = None,
-    ) -> list[PairMotion]:
-        """The pose network's motion and K for each (target, source) pair; with
-        ``focal_search_rz`` also the photometric focal length (``model.focal_search``) of each
-        pair turning by at least that much (where a search has something to find). ``yaw``
-        (rad per pair, nan where unknown), e.g. the GPS turn, replaces the network's yaw in
-        the search: a turn of r moves the image by about f * r, so the search can only split
-        that product into f and r as well as it knows r."""
-        target, source = self._tensor(targets), self._tensor(sources)
-        out = self.pose_net(target, source)
+    def motions(self, targets: list[np.ndarray], sources: list[np.ndarray]) -> list[PairMotion]:
+        """The pose network's motion and K for each (target, source) pair."""
+        out = self.pose_net(self._tensor(targets), self._tensor(sources))
         h, w = targets[0].shape[:2]
         sx, sy = self.size[0] / w, self.size[1] / h
-        focal: list[float | None] = [None] * len(targets)
-        if focal_search_rz is not None:
-            axis_angle = out.axis_angle.clone()
-            if yaw is not None:
-                known = torch.as_tensor(yaw, dtype=axis_angle.dtype).to(axis_angle.device)
-                axis_angle[:, 1] = torch.where(known.isnan(), axis_angle[:, 1], known)
-            turning = torch.nonzero(axis_angle[:, 1].abs() >= focal_search_rz)[:, 0]
-            if len(turning):
-                t = target[turning]
-                depth = depth_from_disparity(self.depth_net(t)[0])
-                T = se3_from_axis_angle(axis_angle[turning], out.translation[turning])
-                found = photometric_focal(
-                    t, source[turning], depth, out.K[turning], T, aspect=sy / sx
-                )
-                for i, f in zip(turning.tolist(), (found / sx).tolist()):
-                    focal[i] = f
         scale = np.diag([1 / sx, 1 / sy, 1.0])
         return [
             PairMotion(
                 out.T_source_from_target[i].cpu().numpy().astype(float),
                 out.axis_angle[i].cpu().numpy().astype(float),
                 scale @ out.K[i].cpu().numpy().astype(float),
-                focal[i],
             )
             for i in range(len(targets))
         ]

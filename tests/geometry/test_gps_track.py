@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from geometry.geodesy import LocalENU
-from geometry.gps_track import GpsFormatError, parse_csv, parse_gpx, read_track
+from geometry.gps_track import GpsFormatError, GpsTrack, parse_csv, parse_gpx, read_track
 
 CSV = "t,lat,lon,alt,speed,heading\n0.0,52.0,5.0,10,10.0,0\n1.0,52.00009,5.0,10,10.0,0\n"
 GPX = """<?xml version="1.0"?><gpx version="1.0" xmlns="http://www.topografix.com/GPX/1/0">
@@ -75,3 +75,15 @@ def test_read_track_reads_the_simulator_files(simulated):
     np.testing.assert_allclose(np.diff(a.t), np.diff(b.t), atol=1e-3)
     np.testing.assert_allclose(a.course_deg, b.course_deg)
     assert np.isfinite(a.course_deg).all()
+
+
+def test_a_heading_seen_through_the_course_smoothing_turns_as_the_course_does():
+    t = np.arange(0.0, 10.0, 0.5)
+    course = 90.0 - 4.0 * np.maximum(t - 3.0, 0.0)  # straight, then turning left at 4 deg/s
+    track = GpsTrack(t, 52.0 + 0 * t, 4.9 + 0 * t, 0 * t, 10.0 + 0 * t, course)
+    frames = np.arange(0.0, 9.6, 0.1)
+    heading = np.interp(frames, t, np.radians(90.0 - course))  # left positive, video-rate
+    t0 = np.arange(0.0, 9.0, 0.1)
+    assert np.allclose(track.turned_from(frames, heading, t0, t0 + 0.1), track.turned(t0, t0 + 0.1))
+    # A heading that does not reach a fix's window gives nan there, not a made-up turn.
+    assert np.isnan(track.turned_from(frames[:50], heading[:50], t0, t0 + 0.1)[-1])

@@ -1,0 +1,158 @@
+"""Per-pair focal lengths from tracked image features and the GPS turn.
+
+A turn of psi moves the image by about f * psi pixels whatever the depth, so images alone give
+only the product (the networks' intrinsics head, trained on images, learns little more than the
+training set's mean focal length; see benchmarks/calibration.py). The receiver's course gives
+psi in radians, so for each candidate focal length the image's own turn is measured (the yaw
+that best explains the feature flow) and the pair's focal length is the one at which the image
+turned as far as the GPS says.
+
+The GPS course is smoothed before it is differenced (``GpsTrack.turned``), which blurs the
+turn's onset and end over about a second: comparing a raw 0.1 s image turn with it is biased by
+up to 8 % per segment (measured on the calibration benchmark). So the image turns are chained
+into a heading and seen through the same smoothing (``GpsTrack.turned_from``) before the two
+are compared: the kernels cancel and only the course's noise is left.
+
+Flow model for one pair, with f and the yaw psi given: the source frame's features are the
+target's rotated by -psi about the vehicle's vertical axis and then pushed radially away from
+the focus of expansion (the direction of travel, rotated by half the turn: the chord of the
+arc). The vertical axis is the camera's up made perpendicular to the direction of travel,
+which the focus of expansion of straight pairs gives once per segment, so the camera's pitch
+tilts the axis as it should (ignoring it biases f by about 2 % per degree of pitch).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from geometry.camera import PinholeCamera
+from geometry.gps_track import GpsTrack
+from geometry.transforms import so3_exp
+
+GRID_WIDTHS = (0.3, 2.0)  # the focal lengths tried, as image widths, evenly in log f
+GRID_SIZE = 8
+MIN_TRACKS = 12  # features a pair needs for its yaw to be measured
+ROBUST_PX = 0.3  # scale of the pseudo-Huber loss on the flow's off-radial residual
+MAX_YAW = 0.3  # rad per pair searched either way
+STRAIGHT_RZ = 0.004  # rad per pair: a GPS turn below this is driving straight
+
+
+@dataclass(frozen=True)
+class TurnFocal:
+    f_hat: np.ndarray  # (N,) px per pair, nan where not measured
+    foe_px: np.ndarray | None  # (2,) focus of expansion of straight driving, if any was seen
+
+
+def focal_grid(width: int) -> np.ndarray:
+    return np.exp(np.linspace(*np.log(np.multiply(GRID_WIDTHS, width)), GRID_SIZE))
+
+
+def _rotated(uv: np.ndarray, camera: PinholeCamera, rotvec: np.ndarray) -> np.ndarray:
+    rays = camera.backproject(uv, np.ones(len(uv))) @ so3_exp(rotvec).T
+    return camera.project(rays)[0]
+
+
+def off_radial(target_px, source_px, from_px, foe_px) -> np.ndarray:
+    """Pixels by which each flow (from ``from_px`` to ``source_px``) misses the line through
+    the focus of expansion: zero for pure forward motion."""
+    d = source_px - from_px
+    u = from_px - foe_px
+    u = u / (np.linalg.norm(u, axis=1, keepdims=True) + 1e-9)
+    return u[:, 0] * d[:, 1] - u[:, 1] * d[:, 0]
+
+
+def focus_of_expansion(target_px: np.ndarray, source_px: np.ndarray) -> np.ndarray:
+    """The point ``(2,)`` px that a pair's flow radiates from, by reweighted least squares on
+    the flow lines (each weighted by its length's inverse: a distance in pixels)."""
+    d = source_px - target_px
+    A = np.stack([d[:, 1], -d[:, 0]], 1)
+    b = d[:, 1] * target_px[:, 0] - d[:, 0] * target_px[:, 1]
+    w = 1.0 / (np.linalg.norm(d, axis=1) + 0.05)
+    for _ in range(5):
+        e = np.linalg.lstsq(A * w[:, None], b * w, rcond=None)[0]
+        r = np.abs(off_radial(target_px, source_px, target_px, e))
+        scale = 1.4826 * np.median(r) + 0.05
+        w = 1.0 / (np.linalg.norm(d, axis=1) + 0.05) / np.maximum(1.0, r / (2 * scale))
+    return e
+
+
+def vertical_axis(camera: PinholeCamera, foe_px: np.ndarray) -> np.ndarray:
+    """The vehicle's up axis in the camera frame: the camera's up, made perpendicular to the
+    direction of travel."""
+    t = camera.backproject(foe_px[None], np.ones(1))[0]
+    t /= np.linalg.norm(t)
+    up = np.array([0.0, -1.0, 0.0])
+    a = up - up.dot(t) * t
+    return a / np.linalg.norm(a)
+
+
+def pair_yaw(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray) -> float:
+    """How far (rad, left positive) the vehicle turned between the frames, at ``camera``'s
+    focal length: the yaw whose flow model best explains the tracked features."""
+    axis = vertical_axis(camera, foe_px)
+
+    def loss(psi: float) -> float:
+        moved = _rotated(target_px, camera, -psi * axis)
+        foe = _rotated(foe_px[None], camera, -0.5 * psi * axis)[0]
+        r = off_radial(target_px, source_px, moved, foe) / ROBUST_PX
+        return float(np.sum(np.sqrt(1.0 + r * r) - 1.0))
+
+    opts = {"xatol": 1e-5}
+    best = minimize_scalar(loss, bounds=(-MAX_YAW, MAX_YAW), method="bounded", options=opts)
+    return float(best.x)
+
+
+def focal_from_turns(
+    tracks: list[tuple[np.ndarray, np.ndarray]],
+    chain_t: np.ndarray,
+    pair_t0: np.ndarray,
+    pair_t1: np.ndarray,
+    gps: GpsTrack,
+    width: int,
+    height: int,
+    principal_point: tuple[float, float],
+) -> TurnFocal:
+    """``tracks``: the features of consecutive chain pairs, frames at ``chain_t[i]`` and
+    ``chain_t[i + 1]`` (s); ``pair_t0, pair_t1`` (N,) the times of the pairs to give a focal
+    length. Returns, for each pair, the focal length at which the image turned as far as the
+    GPS course (nan where the course, the speed or the features do not say)."""
+    gps_turn = gps.turned(chain_t[:-1], chain_t[1:])
+    enough = np.array([len(p) >= MIN_TRACKS for p, _ in tracks])
+    straight = enough & (np.abs(np.nan_to_num(gps_turn, nan=1.0)) < STRAIGHT_RZ)
+    pair_turn = gps.turned(pair_t0, pair_t1)
+    if not straight.any():
+        return TurnFocal(np.full(len(pair_t0), np.nan), None)
+    foes = [focus_of_expansion(*tracks[i]) for i in np.nonzero(straight)[0]]
+    foe = np.median(foes, axis=0)
+    grid = focal_grid(width)
+    cx, cy = principal_point
+    image_turn = np.empty((len(pair_t0), len(grid)))
+    for j, f in enumerate(grid):
+        camera = PinholeCamera(f, f, cx, cy, width, height)
+        # A pair with too few features is taken to have turned as the GPS says (0 if unknown).
+        yaws = [
+            pair_yaw(*tracks[i], camera, foe) if ok else np.nan_to_num(gps_turn[i])
+            for i, ok in enumerate(enough)
+        ]
+        heading = np.concatenate([[0.0], np.cumsum(yaws)])
+        image_turn[:, j] = gps.turned_from(chain_t, heading, pair_t0, pair_t1)
+    return TurnFocal(_matching_focal(grid, image_turn, pair_turn), foe)
+
+
+def _matching_focal(grid: np.ndarray, image_turn: np.ndarray, gps_turn: np.ndarray) -> np.ndarray:
+    """Per pair, the focal length at which ``|image_turn|`` equals ``|gps_turn|``, interpolated
+    on ``grid`` in log f against log turn (the image's turn is nearly proportional to 1 / f);
+    nan where the GPS turn lies outside what the grid's focal lengths give."""
+    out = np.full(len(gps_turn), np.nan)
+    log_grid = np.log(grid)
+    for i, (row, target) in enumerate(zip(np.abs(image_turn), np.abs(gps_turn))):
+        if not (np.isfinite(target) and target > 0 and np.isfinite(row).all() and row.min() > 0):
+            continue
+        if not row.min() <= target <= row.max():
+            continue
+        order = np.argsort(row)
+        out[i] = np.exp(np.interp(np.log(target), np.log(row[order]), log_grid[order]))
+    return out

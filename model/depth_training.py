@@ -94,7 +94,7 @@ def self_supervised_loss(
     target, prev, nxt = batch["target"], batch["prev"], batch["next"]
     H, W = target.shape[-2:]
     disps = depth_net(target)
-    motion_prev = pose_net(target, prev)
+    motion_prev = pose_net(prev, target).inverse()  # fed in time order (model.pose_net)
     motion_next = pose_net(target, nxt)
     photo_total, smooth_total = 0.0, 0.0
     for scale, disp in enumerate(disps):

@@ -9,8 +9,15 @@ MT-SfMLearner scales the pose output by 0.01 so training starts near identity. H
 layer's weights start small instead (the same start) and the output is not scaled: with a
 0.01 factor a 0.03 rad turn or a metric translation (about 1.5 m per 0.1 s pair, which the
 GPS-to-scale loss asks for) lies a hundred times further from the start, which hundreds of
-thousands of GPU iterations cover but a CPU budget does not. The translation's bias starts at
-1.5 m straight ahead (a dashcam looks where the car drives).
+thousands of GPU iterations cover but a CPU budget does not. The translation's bias starts
+with the source camera 1.5 m straight ahead (a dashcam looks where the car drives).
+
+The network is always shown a pair in time order, the later frame as the source; a pair that
+runs backwards (training's previous frame) is fed forwards and inverted (``PoseOutput.inverse``),
+as Monodepth2 does. Fed both ways, the network could not learn the sign of the translation:
+the GPS loss fixes only its length, and the per-pixel minimum over the two source frames lets
+a translation that is right for one of them pass (measured on the first shipped checkpoint:
+the same +z translation whichever way a pair was fed).
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ from torch import nn
 from model.camera_ops import se3_from_axis_angle
 from model.resnet import ResNet18
 
-FORWARD_PRIOR_M = 1.5  # initial translation along the optical axis per pair
+FORWARD_PRIOR_M = 1.5  # initial distance driven along the optical axis per pair
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,12 @@ class PoseOutput:
     translation: torch.Tensor
     K: torch.Tensor
 
+    def inverse(self) -> PoseOutput:
+        """The same motion the other way round (T_target_from_source), K unchanged."""
+        R = self.T_source_from_target[:, :3, :3]
+        t = -(R.transpose(1, 2) @ self.translation[..., None])[..., 0]
+        return PoseOutput(se3_from_axis_angle(-self.axis_angle, t), -self.axis_angle, t, self.K)
+
 
 class PoseNet(nn.Module):
     def __init__(self, cfg: PoseNetConfig):
@@ -56,13 +69,15 @@ class PoseNet(nn.Module):
         self.pose = nn.Conv2d(c, 6, 1)
         with torch.no_grad():
             self.pose.weight.mul_(0.01)
-            self.pose.bias.copy_(torch.tensor([0.0, 0.0, 0.0, 0.0, 0.0, FORWARD_PRIOR_M]))
+            # Source 1.5 m ahead: target-camera points come 1.5 m nearer in the source camera.
+            self.pose.bias.copy_(torch.tensor([0.0, 0.0, 0.0, 0.0, 0.0, -FORWARD_PRIOR_M]))
         self.focal = nn.Linear(c, 2)
         self.offset = nn.Linear(c, 2, bias=False)
 
     def forward(self, target: torch.Tensor, source: torch.Tensor) -> PoseOutput:
-        """Frames ``(B, 3, H, W)`` in [0, 1]; predicts the motion taking target-camera points
-        into the source camera (the paper's T_t->s) and the camera's K."""
+        """Frames ``(B, 3, H, W)`` in [0, 1], ``source`` the later of the two; predicts the
+        motion taking target-camera points into the source camera (the paper's T_t->s) and
+        the camera's K."""
         B, _, H, W = target.shape
         x = torch.cat([target, source], 1)
         feat = self.encoder((x - 0.45) / 0.225)[-1]

@@ -10,7 +10,7 @@ from the training set's, then calibrates each with the depth/pose checkpoint and
   per-segment focal error; depth
   AbsRel and delta<1.25 at metric scale (no median scaling: the network's own metres, and
   those scaled by the segment's GPS distance over the network's translation, as calibration
-  uses them); camera height and pitch errors; seconds per segment, and the time to
+  uses them); camera height, pitch and roll errors; seconds per segment, and the time to
   calibrate one 60 s segment at 10 fps (every pair, no subsampling).
 
     python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
@@ -105,7 +105,8 @@ def main() -> None:
     rows = []
     for folder in ensure_segments(Path(args.data), args.segments, args.frames):
         truth = json.loads((folder / "calibration.json").read_text())
-        f_true = truth["intrinsic"][0][0]
+        K = np.array(truth["intrinsic"])
+        f_true = K[0, 0]
         frames, fps, _ = decode_video(folder / "video.mp4")
         track = read_track(folder / "gps.csv")
         start = time.perf_counter()
@@ -140,6 +141,11 @@ def main() -> None:
                 "delta125_gps": d125_gps,
                 "height_error": abs(cal.camera_height_m.value - truth["camera_height_m"]),
                 "pitch_error": abs(cal.pitch_deg.value - truth["pitch_deg"]),
+                "roll_error": abs(cal.roll_deg.value - truth["roll_deg"]),
+                "calibrated": cal.fx is not None,
+                "road_from_flow": diag.road_from_flow,
+                "pp_error_head": float(np.hypot(*np.subtract(diag.head_principal_point, K[:2, 2]))),
+                "pp_error_centre": float(np.hypot(*np.subtract((cal.cx, cal.cy), K[:2, 2]))),
             }
         )
     folder = long_segment(Path(args.data), args.long_frames)
@@ -166,35 +172,38 @@ def main() -> None:
             off += errs[-1] > 20.0
         med, p90 = (np.median(errs), np.percentile(errs, 90)) if errs else (np.nan, np.nan)
         print(f"{r:8.2f} {med:8.1f} {p90:8.1f} {np.mean(used):11.1f} {missing:9d} {off:5d}")
-    m = {
-        k: float(np.nanmedian([row[k] for row in rows]))
-        for k in (
-            "per_pair_error",
-            "head_error",
-            "absrel",
-            "delta125",
-            "absrel_gps",
-            "delta125_gps",
-            "height_error",
-            "pitch_error",
-            "seconds",
-        )
-    }
+
+    def median(key: str, only_calibrated: bool = False) -> float:
+        values = [row[key] for row in rows if row["calibrated"] or not only_calibrated]
+        return float(np.nanmedian(values)) if values else float("nan")
+
     seg = [
         abs(row["fits"][0.03][0] - row["f_true"]) / row["f_true"]
         for row in rows
         if row["fits"][0.03][0] is not None
     ]
-    print(f"\nper-pair focal error, head (median)  {100 * m['head_error']:.1f} %")
-    print(f"per-pair focal error, turn (median)  {100 * m['per_pair_error']:.1f} %")
+    calibrated = sum(row["calibrated"] for row in rows)
+    from_flow = sum(row["road_from_flow"] for row in rows)
+    print(f"\nper-pair focal error, head (median)  {100 * median('head_error'):.1f} %")
+    print(f"per-pair focal error, turn (median)  {100 * median('per_pair_error'):.1f} %")
     print(f"per-segment focal error (median)    {100 * np.median(seg) if seg else np.nan:.1f} %")
-    print(f"depth AbsRel / delta<1.25, network  {m['absrel']:.3f} / {m['delta125']:.3f}")
-    gps_depth = f"{m['absrel_gps']:.3f} / {m['delta125_gps']:.3f}"
+    print(f"depth AbsRel / delta<1.25, network  {median('absrel'):.3f} / {median('delta125'):.3f}")
+    gps_depth = f"{median('absrel_gps'):.3f} / {median('delta125_gps'):.3f}"
     print(f"  the same, scaled by GPS distance   {gps_depth}")
-    print(f"camera height error (median)        {m['height_error']:.3f} m")
-    print(f"camera pitch error (median)         {m['pitch_error']:.2f} deg")
     print(
-        f"seconds per segment (median)        {m['seconds']:.1f} "
+        f"principal point error, head / image centre  {median('pp_error_head'):.1f} / "
+        f"{median('pp_error_centre'):.1f} px"
+    )
+    print(f"road plane from the road's flow in {from_flow} of {len(rows)} segments")
+    print(f"mounting errors (median): the {calibrated} segments with a focal length / all")
+    for key, label, unit in (
+        ("height_error", "camera height", "m"),
+        ("pitch_error", "pitch", "deg"),
+        ("roll_error", "roll", "deg"),
+    ):
+        print(f"  {label:<14} {median(key, True):7.3f} / {median(key):.3f} {unit}")
+    print(
+        f"seconds per segment (median)        {median('seconds'):.1f} "
         f"({args.frames} frames at 10 fps, every pair)"
     )
     print(f"one {len(frames) / fps:.0f} s segment at {fps:.0f} fps          {long_seconds:.1f} s")

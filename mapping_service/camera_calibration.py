@@ -12,8 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from calibration.focal_fit import FocalObservations, fit_focal
-from calibration.mounting import fit_ground_plane
+from calibration.mounting import GroundPlane, fit_ground_plane
+from calibration.road_flow import road_plane, road_tracks
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
+from calibration.turn_focal import STRAIGHT_RZ as STRAIGHT_CHAIN_RZ
 from calibration.turn_focal import focal_from_turns
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import pair_offset
@@ -24,6 +26,8 @@ BATCH = 16
 STRAIGHT_RZ = 0.004  # rad per pair: pairs turning less than this give the travel direction
 DEPTH_FRAMES = 24  # frames whose depth the ground plane is fitted to
 ROAD_MAX_DEPTH_M = 25.0
+MIN_FLOW_PLANES = 5  # straight pairs whose road flow must give a plane to be trusted
+MIN_BASELINE_M = 0.5  # pairs driven less than this say too little about the road
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,8 @@ class CalibrationDiagnostics:
     f_head: np.ndarray  # per pair, px: the pose net's intrinsics head
     used: np.ndarray  # per pair, bool: counted in the focal fit
     gps_scale: float | None  # GPS distance / predicted translation (1 = metric already)
+    head_principal_point: tuple[float, float]  # px, the intrinsics head's median
+    road_from_flow: bool  # the road plane came from the road's flow (else from the depth net)
 
 
 def road_points(depth: np.ndarray, camera: PinholeCamera) -> np.ndarray:
@@ -45,6 +51,27 @@ def road_points(depth: np.ndarray, camera: PinholeCamera) -> np.ndarray:
     near = (d > 0.5) & (d < ROAD_MAX_DEPTH_M)
     uv = np.stack([u[near] + 0.5, v[near] + 0.5], 1)
     return camera.backproject(uv, d[near])
+
+
+def flow_planes(
+    tracks: list[tuple[np.ndarray, np.ndarray]],
+    chain_t: np.ndarray,
+    track: GpsTrack,
+    camera: PinholeCamera,
+    foe_px: np.ndarray,
+) -> list[GroundPlane | None]:
+    """The road plane of each chain pair driven straight (``calibration.road_flow``), the
+    camera having moved the GPS distance towards the focus of expansion."""
+    turn = track.turned(chain_t[:-1], chain_t[1:])
+    driven = track.travelled(chain_t[:-1], chain_t[1:])
+    ahead = camera.backproject(foe_px[None], np.ones(1))[0]
+    ahead /= np.linalg.norm(ahead)
+    planes = []
+    for i, (a, b) in enumerate(tracks):
+        if abs(turn[i]) < STRAIGHT_CHAIN_RZ and driven[i] > MIN_BASELINE_M:
+            road = road_tracks(a, b, foe_px, camera.width, camera.height)
+            planes.append(road_plane(a[road], b[road], camera, driven[i] * ahead, seed=i))
+    return planes
 
 
 def calibrate_frames(
@@ -76,13 +103,17 @@ def calibrate_frames(
     rz = np.where(np.isfinite(gps_turn), gps_turn, net_rz)
     f_head = np.array([m.K[0, 0] for m in motions])
     pp = np.array([[m.K[0, 2], m.K[1, 2]] for m in motions])
-    principal_point = (float(np.median(pp[:, 0])), float(np.median(pp[:, 1])))
-    f_hat = f_head
+    head_pp = (float(np.median(pp[:, 0])), float(np.median(pp[:, 1])))
+    # The principal point is taken at the image centre: the intrinsics head's is further
+    # from the truth than the centre is (benchmarks/calibration.py), and the pitch and the
+    # road plane inherit its error (a 9 px error in c_y is 1.2 degrees of pitch at f = 430).
+    principal_point = (w / 2, h / 2)
+    f_hat, foe, tracks, chain = f_head, None, [], np.arange(0, n, k)
     if np.isfinite(gps_turn).any():
-        chain = np.arange(0, n, k)  # pairs end to end, so their turns add up to a heading
+        # Pairs end to end, so that their turns add up to a heading.
         tracks = [track_features(frames[a], frames[b]) for a, b in itertools.pairwise(chain)]
         turns = focal_from_turns(tracks, chain / fps, t0, t1, track, w, h, principal_point)
-        f_hat = turns.f_hat
+        f_hat, foe = turns.f_hat, turns.foe_px
     translations = np.array([m.T_source_from_target[:3, 3] for m in motions])
     travel = np.array(
         [-m.T_source_from_target[:3, :3].T @ m.T_source_from_target[:3, 3] for m in motions]
@@ -98,10 +129,17 @@ def calibrate_frames(
     fit = fit_focal(obs, rz_min=rz_min)
     f_road = fit.focal or float(np.nanmedian(np.where(np.isfinite(f_hat), f_hat, f_head)))
     camera = PinholeCamera(f_road, f_road, *principal_point, w, h)
-    planes = []
-    for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
-        depth = estimator.depth(frames[i]) * (scale or 1.0)
-        planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
+    # The road plane from the road's flow where the GPS gives the distance driven, else (or
+    # if too few straight pairs show it) from the depth network's metres.
+    planes = flow_planes(tracks, chain / fps, track, camera, foe) if foe is not None else []
+    from_flow = sum(p is not None for p in planes) >= MIN_FLOW_PLANES
+    if not from_flow:
+        planes = []
+        for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
+            depth = estimator.depth(frames[i]) * (scale or 1.0)
+            planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
     straight = travel[np.abs(rz) < STRAIGHT_RZ]
-    cal = calibrate_segment(obs, h, pp, planes, straight, rz_min=rz_min, fit=fit)
-    return cal, CalibrationDiagnostics(rz, net_rz, f_hat, f_head, fit.used, scale)
+    centre = np.array([principal_point])
+    cal = calibrate_segment(obs, h, centre, planes, straight, rz_min=rz_min, fit=fit)
+    diag = CalibrationDiagnostics(rz, net_rz, f_hat, f_head, fit.used, scale, head_pp, from_flow)
+    return cal, diag

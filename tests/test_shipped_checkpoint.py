@@ -5,8 +5,6 @@ within twice the median targets (0.16 m, 1 degree)."""
 
 import json
 
-import pytest
-
 from geometry.gps_track import read_track
 from mapping_service.camera_calibration import calibrate_frames
 from model.inference import DEFAULT_DEPTH_CHECKPOINT, NetworkCameraEstimator, read_frames
@@ -18,11 +16,6 @@ def test_the_shipped_checkpoint_is_small_and_loads_by_default():
     assert estimator.size == (256, 160)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 3 open: the shipped tiny checkpoint misses the targets (benchmarks/"
-    "calibration.py: focal 17.8 % median at r_z_min 0.03, height 0.75 m, pitch 1.5 deg)",
-)
 def test_the_shipped_checkpoint_calibrates_an_unseen_corner(corner):
     truth = json.loads((corner / "calibration.json").read_text())
     frames, fps = read_frames(corner / "video.mp4")
@@ -34,3 +27,4 @@ def test_the_shipped_checkpoint_calibrates_an_unseen_corner(corner):
     assert abs(cal.camera_height_m.value - truth["camera_height_m"]) < 0.16
     assert abs(cal.pitch_deg.value - truth["pitch_deg"]) < 1.0
     assert diag.used.sum() >= 10
+    assert diag.road_from_flow

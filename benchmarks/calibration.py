@@ -10,7 +10,7 @@ from the training set's, then calibrates each with the depth/pose checkpoint and
   per-segment focal error; depth
   AbsRel and delta<1.25 at metric scale (no median scaling: the network's own metres, and
   those scaled by the segment's GPS distance over the network's translation, as calibration
-  uses them); camera height, pitch and roll errors; seconds per segment, and the time to
+  uses them); camera height, pitch, roll and yaw-offset errors; seconds per segment, and the time to
   calibrate one 60 s segment at 10 fps (every pair, no subsampling).
 
     python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
@@ -142,6 +142,7 @@ def main() -> None:
                 "height_error": abs(cal.camera_height_m.value - truth["camera_height_m"]),
                 "pitch_error": abs(cal.pitch_deg.value - truth["pitch_deg"]),
                 "roll_error": abs(cal.roll_deg.value - truth["roll_deg"]),
+                "yaw_error": abs(cal.yaw_deg.value - truth["yaw_deg"]),
                 "calibrated": cal.fx is not None,
                 "road_from_flow": diag.road_from_flow,
                 "pp_error_head": float(np.hypot(*np.subtract(diag.head_principal_point, K[:2, 2]))),
@@ -200,6 +201,7 @@ def main() -> None:
         ("height_error", "camera height", "m"),
         ("pitch_error", "pitch", "deg"),
         ("roll_error", "roll", "deg"),
+        ("yaw_error", "yaw offset", "deg"),
     ):
         print(f"  {label:<14} {median(key, True):7.3f} / {median(key):.3f} {unit}")
     print(

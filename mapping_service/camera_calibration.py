@@ -138,7 +138,12 @@ def calibrate_frames(
         for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
             depth = estimator.depth(frames[i]) * (scale or 1.0)
             planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
-    straight = travel[np.abs(rz) < STRAIGHT_RZ]
+    # The direction of travel for the yaw offset: the focus of expansion of straight pairs'
+    # features where there is one, else the pose net's straight translations.
+    if foe is not None:
+        straight = camera.backproject(np.asarray(foe)[None], np.ones(1))
+    else:
+        straight = travel[np.abs(rz) < STRAIGHT_RZ]
     centre = np.array([principal_point])
     cal = calibrate_segment(obs, h, centre, planes, straight, rz_min=rz_min, fit=fit)
     diag = CalibrationDiagnostics(rz, net_rz, f_hat, f_head, fit.used, scale, head_pp, from_flow)

@@ -14,6 +14,7 @@ from the training set's, then calibrates each with the depth/pose checkpoint and
   calibrate one 60 s segment at 10 fps (every pair, no subsampling).
 
     python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
+    python benchmarks/calibration.py --checkpoint RUN.pt --depth-only
 """
 
 from __future__ import annotations
@@ -99,9 +100,21 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--long-frames", type=int, default=600, help="the timed long segment")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument(
+        "--depth-only", action="store_true", help="only the depth errors (e.g. of a run's epochs)"
+    )
     args = parser.parse_args()
 
     estimator = NetworkCameraEstimator(args.checkpoint)
+    if args.depth_only:
+        errors = [
+            depth_errors(estimator, decode_video(folder / "video.mp4")[0], folder)
+            for folder in ensure_segments(Path(args.data), args.segments, args.frames)
+        ]
+        absrel, d125 = np.median(errors, axis=0)
+        print(f"depth AbsRel / delta<1.25, network (median of {len(errors)} segments)", end=" ")
+        print(f"{absrel:.3f} / {d125:.3f}")
+        return
     rows = []
     for folder in ensure_segments(Path(args.data), args.segments, args.frames):
         truth = json.loads((folder / "calibration.json").read_text())

@@ -3,6 +3,7 @@
 benchmarks/calibration.py on the shipped checkpoint), the exact fit, JSON and the plot."""
 
 import json
+import math
 
 import cv2
 import pytest
@@ -53,3 +54,16 @@ def test_calibrate_explains_a_missing_file(tmp_path, capsys):
     assert main(["calibrate", str(tmp_path / "nope.mp4")]) == 2
     err = capsys.readouterr().err
     assert "nope.mp4" in err and "Traceback" not in err
+
+
+def test_without_gps_the_networks_alone_calibrate(simulated, checkpoint, capsys):
+    """No track: r_z is the pose net's yaw, f the intrinsics head's, the road plane the depth
+    network's; the command still answers (here, after two training steps, with whatever
+    verdict that earns) and says there was no GPS scale."""
+    folder = simulated.folders[0]
+    code = main(["calibrate", str(folder / "video.mp4"), "--checkpoint", str(checkpoint), "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["gps_scale"] is None
+    assert out["frames_total"] == 23
+    assert math.isfinite(out["camera_height_m"]) and out["camera_height_m"] > 0

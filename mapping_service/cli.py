@@ -140,6 +140,28 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+
+    from model.openlane_files import OpenLaneFileError, evaluate
+
+    try:
+        scores = evaluate(Path(args.pred), Path(args.gt), Path(args.list))
+    except OpenLaneFileError as err:
+        print(f"lanemap eval: {err}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(dataclasses.asdict(scores)))
+        return 0
+    print(f"OpenLane 3D lanes, {scores.frames} images")
+    print(f"F1 {100 * scores.f1:.2f}  recall {100 * scores.recall:.2f}  ", end="")
+    print(f"precision {100 * scores.precision:.2f}  category {100 * scores.category_accuracy:.2f}")
+    print(f"x error near / far  {scores.x_error_near:.3f} / {scores.x_error_far:.3f} m")
+    print(f"z error near / far  {scores.z_error_near:.3f} / {scores.z_error_far:.3f} m")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sim.presets import PRESETS
 
@@ -196,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--json", action="store_true", help="print one JSON object")
     cal.add_argument("--plot", help="write the (r_z, f) calibration picture to this PNG")
     cal.set_defaults(func=_calibrate)
+
+    ev = sub.add_parser("eval", help="score 3D lane predictions with the OpenLane metric")
+    ev.add_argument("--pred", required=True, help="folder of prediction JSON files")
+    ev.add_argument("--gt", required=True, help="folder of OpenLane annotation JSON files")
+    ev.add_argument("--list", required=True, help="the images to score, one path a line")
+    ev.add_argument("--json", action="store_true", help="print one JSON object (fractions, m)")
+    ev.set_defaults(func=_eval)
     return parser
 
 

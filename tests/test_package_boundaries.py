@@ -42,10 +42,11 @@ def imported_modules(source: str) -> set[str]:
     return names
 
 
-#: The one `lanemap` command has a `train` subcommand (ARCHITECTURE.md, CLI), which drives the
-#: training loop itself; everything else in the service reaches the networks through
-#: model.inference.
-TRAINING_ENTRY = ("mapping_service/cli.py", "model.depth_trainer")
+#: The one `lanemap` command has offline subcommands (ARCHITECTURE.md, CLI): `train` drives the
+#: training loop itself and `eval` scores OpenLane files with the metric; everything else in the
+#: service reaches the networks through model.inference.
+CLI = "mapping_service/cli.py"
+OFFLINE_MODULES = ("model.depth_trainer", "model.openlane_files")
 
 
 def violations(package: str, source: str, path: str = "") -> set[str]:
@@ -55,8 +56,8 @@ def violations(package: str, source: str, path: str = "") -> set[str]:
         if top in FORBIDDEN.get(package, set()):
             bad.add(name)
         through_seam = name.startswith("model.inference")
-        training = path == TRAINING_ENTRY[0] and name.startswith(TRAINING_ENTRY[1])
-        if package == "mapping_service" and top == "model" and not (through_seam or training):
+        offline = path == CLI and name.startswith(OFFLINE_MODULES)
+        if package == "mapping_service" and top == "model" and not (through_seam or offline):
             bad.add(name)
     return bad
 
@@ -81,12 +82,9 @@ def test_the_checker_catches_violations():
     assert violations("mapping_service", "from model.depth import DepthNet") != set()
     assert violations("mapping_service", "from model.inference import LaneDetector") == set()
     assert violations("mapping_service", "from model.depth_trainer import train") != set()
-    assert (
-        violations(
-            "mapping_service", "from model.depth_trainer import train", "mapping_service/cli.py"
-        )
-        == set()
-    )
+    assert violations("mapping_service", "from model.depth_trainer import train", CLI) == set()
+    assert violations("mapping_service", "from model.openlane_files import evaluate", CLI) == set()
+    assert violations("mapping_service", "from model.openlane_files import evaluate") != set()
     assert (
         violations("sim", "import numpy as np\nfrom geometry.camera import PinholeCamera") == set()
     )

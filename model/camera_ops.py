@@ -61,13 +61,14 @@ def project(points: torch.Tensor, K: torch.Tensor, T: torch.Tensor | None = None
     return uv.transpose(1, 2), z
 
 
-def sample(image: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
-    """Bilinear samples of ``image (B, C, H, W)`` at pixel coordinates ``uv (B, H', W', 2)``;
-    outside the image the border value is repeated (as Monodepth2 does)."""
+def sample(image: torch.Tensor, uv: torch.Tensor, padding: str = "border") -> torch.Tensor:
+    """Bilinear samples ``(B, C, H', W')`` of ``image (B, C, H, W)`` at pixel coordinates
+    ``uv (B, H', W', 2)`` (origin at the top-left pixel's corner); outside the image the
+    border value is repeated (as Monodepth2 does) or, with ``padding="zeros"``, zero."""
     H, W = image.shape[-2:]
     scale = torch.tensor([2.0 / W, 2.0 / H], dtype=uv.dtype, device=uv.device)
     grid = uv * scale - 1.0
-    return F.grid_sample(image, grid, mode="bilinear", padding_mode="border", align_corners=False)
+    return F.grid_sample(image, grid, mode="bilinear", padding_mode=padding, align_corners=False)
 
 
 def synthesize(

@@ -1,0 +1,69 @@
+"""From proposals to lanes (Anchor3DLane's inference): a proposal's score is one minus its
+background probability; those above ``CONF`` are kept, their visibility thresholded at 0.5
+and its gaps between the first and last visible sample filled, and a greedy 3D NMS drops any
+proposal within ``NMS_M`` (mean x/z distance over the samples both see) of a better one."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+CONF = 0.2
+NMS_M = 2.0
+
+
+@dataclass(frozen=True)
+class DetectedLane:
+    points: np.ndarray  # (n, 3) ego frame, metres, increasing y
+    category: int  # OpenLane category 1..20
+    score: float
+
+
+def filled_visibility(vis: torch.Tensor) -> torch.Tensor:
+    """``vis (K, N)`` probabilities to a mask, visible from the first to the last sample at or
+    above 0.5."""
+    on = vis >= 0.5
+    after_first = on.cumsum(1) > 0
+    before_last = on.flip(1).cumsum(1).flip(1) > 0
+    return after_first & before_last
+
+
+def nms(x: torch.Tensor, z: torch.Tensor, vis: torch.Tensor, score: torch.Tensor) -> list[int]:
+    """Indices kept by greedy 3D NMS, best first."""
+    kept: list[int] = []
+    for i in torch.argsort(score, descending=True).tolist():
+        near = False
+        for j in kept:
+            both = vis[i] & vis[j]
+            if both.any():
+                d = torch.sqrt((x[i] - x[j]) ** 2 + (z[i] - z[j]) ** 2)[both].mean()
+                near = bool(d <= NMS_M)
+            if near:
+                break
+        if not near:
+            kept.append(i)
+    return kept
+
+
+def decode_lanes(
+    logits: torch.Tensor, x: torch.Tensor, z: torch.Tensor, vis_logit: torch.Tensor, y: np.ndarray
+) -> list[DetectedLane]:
+    """One image's proposals: ``logits (M, C)``, absolute ``x, z (M, N)`` at ``y (N,)``."""
+    prob = torch.softmax(logits, -1)
+    score = 1.0 - prob[:, 0]
+    keep = torch.nonzero(score > CONF)[:, 0]
+    if len(keep) == 0:
+        return []
+    vis = filled_visibility(torch.sigmoid(vis_logit[keep]))
+    xs, zs, s = x[keep], z[keep], score[keep]
+    lanes = []
+    for k in nms(xs, zs, vis, s):
+        v = vis[k].cpu().numpy()
+        if v.sum() < 2:
+            continue
+        pts = np.stack([xs[k].cpu().numpy()[v], y[v], zs[k].cpu().numpy()[v]], 1)
+        category = int(prob[keep[k], 1:].argmax()) + 1
+        lanes.append(DetectedLane(pts, category, float(s[k])))
+    return lanes

@@ -1,0 +1,118 @@
+"""Lane training samples: a frame, its camera and its 3D lanes, from the simulator's segments
+(``segments/<id>/video.mp4`` with ``lanes/<frame>.json`` in OpenLane's format beside it) or
+from OpenLane itself (``images/<file_path>`` and ``lane3d_*/.../<frame>.json``), both read
+through ``model.openlane_files``.
+
+Each sample is resized to the network's input size (K scaled with it) and carries the frozen
+depth network's metric depth, computed once per frame when the dataset is built.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from geometry.openlane import ego_from_openlane_extrinsic
+from geometry.transforms import se3_inverse
+from model.depth_net import DepthNet, depth_from_disparity
+from model.lane_anchors import ANCHOR_Y
+from model.lane_targets import LaneTargets, lane_targets
+from model.openlane_files import read_ground_truth
+from model.segment_data import decode_video, find_segments
+
+
+@dataclass(frozen=True)
+class LaneSample:
+    image: np.ndarray  # (H, W, 3) uint8 at the network's size
+    K: np.ndarray  # (3, 3) at that size
+    T_cam_from_ego: np.ndarray  # (4, 4)
+    lanes: list[np.ndarray]  # ego-frame points (n, 3) of each lane's visible part
+    categories: list[int]
+    name: str
+
+
+def _resized(image: np.ndarray, K: np.ndarray, size: tuple[int, int]):
+    h, w = image.shape[:2]
+    scale = np.diag([size[0] / w, size[1] / h, 1.0])
+    return cv2.resize(image, size, interpolation=cv2.INTER_AREA), scale @ K
+
+
+def _sample(image: np.ndarray, annotation: Path, size: tuple[int, int], name: str) -> LaneSample:
+    data = json.loads(annotation.read_text())
+    _, lanes = read_ground_truth(annotation)
+    small, K = _resized(image, np.asarray(data["intrinsic"], dtype=float), size)
+    T = se3_inverse(ego_from_openlane_extrinsic(np.asarray(data["extrinsic"], dtype=float)))
+    return LaneSample(small, K, T, [ln.points for ln in lanes], [ln.category for ln in lanes], name)
+
+
+def simulator_samples(root: Path, size: tuple[int, int], every: int = 1) -> list[LaneSample]:
+    """Every ``every``-th frame of every segment under ``root``."""
+    samples = []
+    for folder in find_segments(root):
+        frames, _, _ = decode_video(folder / "video.mp4")
+        for i in range(0, len(frames), every):
+            ann = folder / "lanes" / f"{i:06d}.json"
+            if ann.exists():
+                samples.append(_sample(frames[i], ann, size, f"{folder.name}/{i:06d}"))
+    if not samples:
+        raise FileNotFoundError(f"no segments with lanes/<frame>.json under {root}")
+    return samples
+
+
+def openlane_samples(images: Path, annotations: Path, size: tuple[int, int]) -> list[LaneSample]:
+    """OpenLane's layout: every annotation JSON under ``annotations`` with its image, found
+    under ``images`` by the annotation's ``file_path``."""
+    samples = []
+    images = Path(images)
+    for ann in sorted(Path(annotations).rglob("*.json")):
+        rel = Path(json.loads(ann.read_text())["file_path"])
+        # OpenLane's file_path starts with its split ("validation/..."), which an images
+        # folder may or may not keep.
+        found = [p for p in (images / rel, images / Path(*rel.parts[1:])) if p.is_file()]
+        if not found:
+            raise FileNotFoundError(f"{ann}: no image {rel} under {images}")
+        path = found[0]
+        image = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+        samples.append(_sample(image, ann, size, str(rel)))
+    return samples
+
+
+class LaneDataset(Dataset):
+    """Tensors for ``model.depth3dlane``: image, depth, K, T_cam_from_ego and the targets."""
+
+    def __init__(self, samples: list[LaneSample], depth_net: DepthNet, batch: int = 8):
+        self.samples = samples
+        self.depths = []
+        depth_net.eval()
+        with torch.no_grad():
+            for start in range(0, len(samples), batch):
+                images = torch.stack([_image(s) for s in samples[start : start + batch]])
+                self.depths += list(depth_from_disparity(depth_net(images)[0]))
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __getitem__(self, i: int) -> tuple[dict[str, torch.Tensor], LaneTargets]:
+        s = self.samples[i]
+        inputs = {
+            "image": _image(s),
+            "depth": self.depths[i],
+            "K": torch.tensor(s.K, dtype=torch.float32),
+            "T_cam_from_ego": torch.tensor(s.T_cam_from_ego, dtype=torch.float32),
+        }
+        return inputs, lane_targets(s.lanes, s.categories, ANCHOR_Y)
+
+
+def _image(s: LaneSample) -> torch.Tensor:
+    return torch.from_numpy(s.image).permute(2, 0, 1).float() / 255.0
+
+
+def collate(items):
+    inputs = {k: torch.stack([it[0][k] for it in items]) for k in items[0][0]}
+    return inputs, [it[1] for it in items]

@@ -41,7 +41,9 @@ def test_simulator_samples_and_the_dataset_tensors(simulated):
     first = simulated.folders[0]
     assert samples[0].name == f"{first.name}/000000"
     assert_lanes_project_onto(
-        samples[0], annotated_pixels(first / "lanes" / "000000.json"), 256 / 480
+        samples[0],
+        annotated_pixels(first / "lanes" / "000000.json"),
+        np.array([256 / 480, 160 / 320]),
     )
     depth_net = DepthNet(depth_config("tiny").depth)
     data = LaneDataset(samples[:3], depth_net)

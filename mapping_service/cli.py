@@ -66,29 +66,34 @@ def _simulate(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from model.depth_trainer import export_weights, train
+    if args.what == "depth":
+        from model.depth_trainer import export_weights, train
 
-    with tqdm(unit="step", desc=f"train {args.what} ({args.config})", disable=args.quiet) as bar:
+        shown, extra = ("gps", "turn"), {}
+    else:
+        from model.lane_trainer import export_weights, train
+
+        shown = ("x", "z")
+        extra = {"depth_checkpoint": Path(args.depth_checkpoint) if args.depth_checkpoint else None}
+    config = args.config or "tiny"
+    with tqdm(unit="step", desc=f"train {args.what} ({config})", disable=args.quiet) as bar:
 
         def progress(step: int, record: dict) -> None:
             bar.update(1)
-            bar.set_postfix(
-                epoch=record["epoch"],
-                loss=f"{record['loss']:.4f}",
-                gps=f"{record['gps']:.3f}",
-                turn=f"{record['turn']:.3f}",
-            )
+            post = {k: f"{record[k]:.3f}" for k in shown}
+            bar.set_postfix(epoch=record["epoch"], loss=f"{record['loss']:.4f}", **post)
 
         try:
             run = train(
                 Path(args.data),
                 Path(args.out),
-                args.config,
+                config,
                 epochs=args.epochs,
                 batch_size=args.batch_size,
                 resume=args.resume,
                 max_steps=args.max_steps,
                 progress=progress,
+                **extra,
             )
         except (FileNotFoundError, ValueError) as err:
             print(f"lanemap train: {err}", file=sys.stderr)
@@ -193,9 +198,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_simulate)
 
     tr = sub.add_parser("train", help="train a network on recorded segments")
-    tr.add_argument("what", choices=["depth"], help="depth: depth + pose/intrinsics networks")
-    tr.add_argument("--config", default="tiny", choices=["tiny", "paper"])
-    tr.add_argument("--data", required=True, help="folder with segments/<id>/video.mp4 + GPS")
+    tr.add_argument(
+        "what",
+        choices=["depth", "lanes"],
+        help="depth: depth + pose/intrinsics networks; lanes: the lane network (depth frozen)",
+    )
+    tr.add_argument(
+        "--config",
+        choices=["tiny", "paper", "tiny_no_bev", "paper_no_bev"],
+        help="default tiny (the _no_bev ones are for lanes)",
+    )
+    tr.add_argument("--depth-checkpoint", help="lanes: the frozen depth net (default: shipped)")
+    tr.add_argument(
+        "--data", required=True, help="folder with segments/<id>/video.mp4 + GPS (+ lanes/)"
+    )
     tr.add_argument("--out", required=True, help="checkpoint file to write (and resume)")
     tr.add_argument("--epochs", type=_positive(int), default=None)
     tr.add_argument("--batch-size", type=_positive(int), default=None)

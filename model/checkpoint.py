@@ -7,6 +7,10 @@ from pathlib import Path
 
 import torch
 
+#: The shipped default checkpoints (model/checkpoints/README.md says how each was made).
+SHIPPED = Path(__file__).parent / "checkpoints"
+DEFAULT_DEPTH_CHECKPOINT = SHIPPED / "depth_tiny.pt"
+
 
 def save(path: Path, payload: dict) -> None:
     """Write atomically: a crash mid-write never leaves a truncated checkpoint behind."""

@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import torch
 
+from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
 from model.feature_tracks import track_features
@@ -25,8 +26,6 @@ __all__ = [
     "read_frames",
     "track_features",
 ]
-
-DEFAULT_DEPTH_CHECKPOINT = Path(__file__).parent / "checkpoints" / "depth_tiny.pt"
 
 
 def read_frames(path: Path) -> tuple[np.ndarray, float]:

@@ -1,0 +1,158 @@
+"""The training loop for Depth3DLane's lane network, the depth network frozen (the paper,
+"Implementation Details"): Adam at 2e-4, cosine annealing to 2e-5 in cycles of 3 epochs whose
+peak decays by 0.95 per cycle, batch 6. Resumable, with a progress callback and a JSON-lines
+log of the losses."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+from torch.utils.data import DataLoader
+
+from model import checkpoint
+from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT
+from model.depth3dlane import Depth3DLane, lane_net_config
+from model.depth_trainer import load_run as load_depth_run
+from model.lane_data import LaneDataset, collate, simulator_samples
+from model.lane_loss import lane_loss
+
+
+@dataclass(frozen=True)
+class LaneTrainingConfig:
+    net: str  # a registered lane network config: paper, tiny, paper_no_bev, tiny_no_bev
+    epochs: int
+    batch_size: int = 6
+    lr: float = 2e-4
+    min_lr: float = 2e-5
+    cycle_epochs: int = 3
+    cycle_decay: float = 0.95
+    every: int = 1  # train on every n-th frame of the segments
+
+
+def lane_training_config(net: str) -> LaneTrainingConfig:
+    """The paper trains 25 epochs; the CPU-sized nets fewer (see model/checkpoints/README.md)."""
+    return LaneTrainingConfig(net, epochs=25 if net.startswith("paper") else 8)
+
+
+def learning_rate_factor(cfg: LaneTrainingConfig, step: int, steps_per_epoch: int) -> float:
+    """The rate at ``step`` as a fraction of ``cfg.lr``."""
+    cycle_steps = cfg.cycle_epochs * steps_per_epoch
+    cycle, within = divmod(step, cycle_steps)
+    peak = cfg.lr * cfg.cycle_decay**cycle
+    lr = cfg.min_lr + (peak - cfg.min_lr) * 0.5 * (1 + math.cos(math.pi * within / cycle_steps))
+    return lr / cfg.lr
+
+
+@dataclass
+class LaneRun:
+    config: LaneTrainingConfig
+    net: Depth3DLane
+    optimizer: torch.optim.Optimizer
+    epoch: int = 0
+    step: int = 0
+
+
+def new_run(cfg: LaneTrainingConfig) -> LaneRun:
+    net = Depth3DLane(lane_net_config(cfg.net))
+    return LaneRun(cfg, net, torch.optim.Adam(net.parameters(), lr=cfg.lr))
+
+
+def _weights(run: LaneRun) -> dict:
+    return {
+        "kind": "lanes",
+        "config": asdict(run.config),
+        "net": run.net.state_dict(),
+        "epoch": run.epoch,
+        "step": run.step,
+    }
+
+
+def save_run(run: LaneRun, path: Path) -> None:
+    checkpoint.save(path, {**_weights(run), "optimizer": run.optimizer.state_dict()})
+
+
+def export_weights(run: LaneRun, path: Path) -> None:
+    checkpoint.save(path, _weights(run))
+
+
+def load_run(path: Path) -> LaneRun:
+    payload = checkpoint.load(path)
+    if payload.get("kind") != "lanes":
+        raise ValueError(f"{path} is not a lane network checkpoint")
+    run = new_run(LaneTrainingConfig(**payload["config"]))
+    run.net.load_state_dict(payload["net"])
+    if "optimizer" in payload:
+        run.optimizer.load_state_dict(payload["optimizer"])
+    run.epoch, run.step = payload.get("epoch", 0), payload.get("step", 0)
+    return run
+
+
+def train(
+    data: Path,
+    out: Path,
+    config: str = "tiny",
+    depth_checkpoint: Path | None = None,
+    epochs: int | None = None,
+    batch_size: int | None = None,
+    resume: bool = False,
+    max_steps: int | None = None,
+    progress: Callable[[int, dict], None] | None = None,
+) -> LaneRun:
+    """Train on the frames of every segment under ``data`` (with ``lanes/`` ground truth);
+    checkpoint to ``out`` after each epoch and every 200 steps; log to ``out``.log.jsonl."""
+    run = load_run(out) if resume and Path(out).exists() else new_run(lane_training_config(config))
+    cfg = run.config
+    if epochs is not None or batch_size is not None:
+        given = {"epochs": epochs or cfg.epochs, "batch_size": batch_size or cfg.batch_size}
+        cfg = LaneTrainingConfig(**{**asdict(cfg), **given})
+        run.config = cfg
+    depth_net = load_depth_run(depth_checkpoint or DEFAULT_DEPTH_CHECKPOINT).depth_net
+    samples = simulator_samples(Path(data), run.net.config.size, cfg.every)
+    dataset = LaneDataset(samples, depth_net)
+    loader = DataLoader(
+        dataset, batch_size=cfg.batch_size, shuffle=True, drop_last=True, collate_fn=collate,
+        generator=torch.Generator().manual_seed(run.epoch),
+    )  # fmt: skip
+    steps_per_epoch = max(1, len(loader))
+    run.net.train()
+    generator = torch.Generator().manual_seed(run.step)
+    with Path(str(out) + ".log.jsonl").open("a") as log:
+        while run.epoch < cfg.epochs:
+            for inputs, targets in loader:
+                start = time.perf_counter()
+                for group in run.optimizer.param_groups:
+                    group["lr"] = cfg.lr * learning_rate_factor(cfg, run.step, steps_per_epoch)
+                outputs = run.net(**inputs)
+                loss = lane_loss(outputs, run.net.anchor_x, run.net.anchor_z, targets, generator)
+                run.optimizer.zero_grad(set_to_none=True)
+                loss.total.backward()
+                run.optimizer.step()
+                run.step += 1
+                record = {
+                    "epoch": run.epoch,
+                    "step": run.step,
+                    "loss": float(loss.total.detach()),
+                    "classification": loss.classification,
+                    "x": loss.x,
+                    "z": loss.z,
+                    "visibility": loss.visibility,
+                    "lr": run.optimizer.param_groups[0]["lr"],
+                    "seconds": time.perf_counter() - start,
+                }
+                log.write(json.dumps(record) + "\n")
+                log.flush()
+                if progress:
+                    progress(run.step, record)
+                if run.step % 200 == 0 or (max_steps is not None and run.step >= max_steps):
+                    save_run(run, out)
+                if max_steps is not None and run.step >= max_steps:
+                    return run
+            run.epoch += 1
+            save_run(run, out)
+    return run

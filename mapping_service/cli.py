@@ -167,6 +167,21 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _detect(args: argparse.Namespace) -> int:
+    from mapping_service.detect_command import CameraFileError, detect_file, read_camera
+    from model.inference import NetworkLaneDetector
+
+    try:
+        camera = read_camera(Path(args.camera))
+        detector = NetworkLaneDetector(args.checkpoint, args.depth_checkpoint)
+        n = detect_file(Path(args.source), camera, detector, Path(args.out))
+    except (FileNotFoundError, ValueError, CameraFileError) as err:
+        print(f"lanemap detect: {err}", file=sys.stderr)
+        return 2
+    print(f"{args.out}: lanes of {n} frame(s), OpenLane JSON and an overlay")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sim.presets import PRESETS
 
@@ -234,6 +249,14 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--json", action="store_true", help="print one JSON object")
     cal.add_argument("--plot", help="write the (r_z, f) calibration picture to this PNG")
     cal.set_defaults(func=_calibrate)
+
+    det = sub.add_parser("detect", help="find the 3D lanes of an image or a video")
+    det.add_argument("source", help="an image (PNG/JPEG) or a video")
+    det.add_argument("--camera", required=True, help="calibration.json or calibrate --json")
+    det.add_argument("--out", default="lanes", help="folder for the JSON files and the overlay")
+    det.add_argument("--checkpoint", help="lane network checkpoint (default: the shipped one)")
+    det.add_argument("--depth-checkpoint", help="depth network (default: the shipped one)")
+    det.set_defaults(func=_detect)
 
     ev = sub.add_parser("eval", help="score 3D lane predictions with the OpenLane metric")
     ev.add_argument("--pred", required=True, help="folder of prediction JSON files")

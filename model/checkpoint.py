@@ -10,6 +10,7 @@ import torch
 #: The shipped default checkpoints (model/checkpoints/README.md says how each was made).
 SHIPPED = Path(__file__).parent / "checkpoints"
 DEFAULT_DEPTH_CHECKPOINT = SHIPPED / "depth_tiny.pt"
+DEFAULT_LANES_CHECKPOINT = SHIPPED / "lanes_tiny.pt"
 
 
 def save(path: Path, payload: dict) -> None:

@@ -17,11 +17,16 @@ from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
 from model.feature_tracks import track_features
+from model.lane_decode import DetectedLane
+from model.lane_detector import NetworkLaneDetector
 from model.segment_data import decode_video
 
 __all__ = [
     "CameraEstimator",
+    "DetectedLane",
+    "LaneDetector",
     "NetworkCameraEstimator",
+    "NetworkLaneDetector",
     "PairMotion",
     "read_frames",
     "track_features",
@@ -52,6 +57,15 @@ class CameraEstimator(Protocol):
     def depth(self, image: np.ndarray) -> np.ndarray: ...
 
     def motions(self, targets: list[np.ndarray], sources: list[np.ndarray]) -> list[PairMotion]: ...
+
+
+class LaneDetector(Protocol):
+    """What the lane worker needs: lanes in the ego frame of one image. The trained network
+    (``NetworkLaneDetector``) or, in tests that must not depend on one, a fake."""
+
+    def detect(
+        self, image: np.ndarray, K: np.ndarray, T_cam_from_ego: np.ndarray
+    ) -> list[DetectedLane]: ...
 
 
 class NetworkCameraEstimator:

@@ -1,0 +1,101 @@
+"""3D lane quality on held-out synthetic segments (the calibration benchmark's worlds: seeds
+and cameras the lane network never saw), scored with the OpenLane metric, with the true camera
+and with the camera ``lanemap calibrate`` fits to each segment.
+
+    python benchmarks/lanes.py --checkpoint tiny=LANES.pt [--checkpoint tiny_no_bev=...]
+        [--every 10] [--no-self-calibrated]
+
+Prints one row per (checkpoint, camera): F1, category accuracy (%), x and z errors near/far
+(m); segments whose calibration has no focal length are left out of the self-calibrated rows
+(and counted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+# Run as a script, this file's folder comes first on the path, and benchmarks/calibration.py
+# would hide the ``calibration`` package.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+import numpy as np  # noqa: E402
+
+from geometry.camera import mount_transform  # noqa: E402
+from geometry.gps_track import read_track  # noqa: E402
+from geometry.openlane import ego_from_openlane_extrinsic  # noqa: E402
+from geometry.transforms import se3_inverse  # noqa: E402
+from mapping_service.camera_calibration import calibrate_frames  # noqa: E402
+from model.inference import NetworkCameraEstimator, NetworkLaneDetector, read_frames  # noqa: E402
+from model.openlane_files import read_ground_truth  # noqa: E402
+from model.openlane_metric import Lane, aggregate, score_frame  # noqa: E402
+
+DATA = Path(__file__).parent / ".data" / "calibration"
+
+
+def cameras(folder: Path, frames: np.ndarray, fps: float, estimator) -> dict:
+    truth = json.loads((folder / "calibration.json").read_text())
+    out = {
+        "true": (
+            np.asarray(truth["intrinsic"], float),
+            se3_inverse(ego_from_openlane_extrinsic(np.asarray(truth["extrinsic"], float))),
+        )
+    }
+    if estimator is not None:
+        cal, _ = calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"))
+        if cal.K is not None:
+            mount = mount_transform(
+                cal.camera_height_m.value,
+                *np.radians([cal.pitch_deg.value, cal.roll_deg.value, cal.yaw_deg.value]),
+            )
+            out["self-calibrated"] = (cal.K, se3_inverse(mount))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", action="append", required=True, help="NAME=PATH")
+    parser.add_argument("--data", default=str(DATA))
+    parser.add_argument("--every", type=int, default=10, help="score every n-th frame")
+    parser.add_argument("--no-self-calibrated", action="store_true")
+    args = parser.parse_args()
+    detectors = {}
+    for item in args.checkpoint:
+        name, _, path = item.partition("=")
+        detectors[name] = NetworkLaneDetector(Path(path))
+    estimator = None if args.no_self_calibrated else NetworkCameraEstimator()
+    scores: dict[tuple[str, str], list] = {}
+    uncalibrated = 0
+    folders = sorted(
+        p
+        for p in Path(args.data).glob("*/segments/*")
+        if (p / "lanes").is_dir() and "long" not in str(p)
+    )
+    for folder in folders:
+        frames, fps = read_frames(folder / "video.mp4")
+        cams = cameras(folder, frames, fps, estimator)
+        uncalibrated += estimator is not None and "self-calibrated" not in cams
+        for i in range(0, len(frames), args.every):
+            _, gt = read_ground_truth(folder / "lanes" / f"{i:06d}.json")
+            for name, det in detectors.items():
+                for cam, (K, T) in cams.items():
+                    found = det.detect(frames[i], K, T)
+                    pred = [Lane(d.points, d.category) for d in found]
+                    scores.setdefault((name, cam), []).append(score_frame(gt, pred))
+    print(f"3D lanes on {len(folders)} held-out segments, every {args.every}th frame")
+    if estimator is not None:
+        print(f"({uncalibrated} segments never turned enough for a focal length: true camera only)")
+    header = f"{'network':<14} {'camera':<16} {'F1':>6} {'cat':>6}"
+    print(f"{header} {'x near':>7} {'x far':>7} {'z near':>7} {'z far':>7}")
+    for (name, cam), frame_scores in scores.items():
+        s = aggregate(frame_scores)
+        print(
+            f"{name:<14} {cam:<16} {100 * s.f1:6.1f} {100 * s.category_accuracy:6.1f} "
+            f"{s.x_error_near:7.3f} {s.x_error_far:7.3f} {s.z_error_near:7.3f} {s.z_error_far:7.3f}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -46,7 +46,7 @@ def imported_modules(source: str) -> set[str]:
 #: training loop itself and `eval` scores OpenLane files with the metric; everything else in the
 #: service reaches the networks through model.inference.
 CLI = "mapping_service/cli.py"
-OFFLINE_MODULES = ("model.depth_trainer", "model.openlane_files")
+OFFLINE_MODULES = ("model.depth_trainer", "model.lane_trainer", "model.openlane_files")
 
 
 def violations(package: str, source: str, path: str = "") -> set[str]:

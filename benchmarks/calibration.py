@@ -79,13 +79,19 @@ def long_segment(root: Path, frames: int) -> Path:
 
 
 def depth_errors(
-    estimator, frames, folder: Path, scale: float = 1.0, count: int = 5
+    estimator, frames, folder: Path, scale: float = 1.0, count: int = 5, median: bool = False
 ) -> tuple[float, float]:
+    """AbsRel and delta<1.25 over ``count`` frames at the network's metres times ``scale``
+    (or, with ``median``, each frame scaled to the true median: the error of its shape)."""
     rel, delta = [], []
     for k in np.linspace(0, len(frames) - 1, count).astype(int):
         gt = np.load(folder / "depth" / f"{k:06d}.npz")["depth"].astype(np.float32)
         pred = estimator.depth(frames[k]) * scale
         ok = (gt > 0.1) & (gt < 80.0)
+        if not ok.any():  # nothing but sky within range
+            continue
+        if median:
+            pred = pred * np.median(gt[ok]) / np.median(pred[ok])
         rel.append(np.abs(pred[ok] - gt[ok]) / gt[ok])
         ratio = np.maximum(pred[ok] / gt[ok], gt[ok] / pred[ok])
         delta.append(ratio < 1.25)
@@ -107,13 +113,16 @@ def main() -> None:
 
     estimator = NetworkCameraEstimator(args.checkpoint)
     if args.depth_only:
-        errors = [
-            depth_errors(estimator, decode_video(folder / "video.mp4")[0], folder)
-            for folder in ensure_segments(Path(args.data), args.segments, args.frames)
-        ]
-        absrel, d125 = np.median(errors, axis=0)
-        print(f"depth AbsRel / delta<1.25, network (median of {len(errors)} segments)", end=" ")
-        print(f"{absrel:.3f} / {d125:.3f}")
+        folders = ensure_segments(Path(args.data), args.segments, args.frames)
+        for median in (False, True):
+            errors = [
+                depth_errors(estimator, decode_video(f / "video.mp4")[0], f, median=median)
+                for f in folders
+            ]
+            absrel, d125 = np.median(errors, axis=0)
+            what = "median-scaled per frame" if median else "the network's metres"
+            print(f"depth AbsRel / delta<1.25, {what} (median of {len(errors)} segments)", end="")
+            print(f" {absrel:.3f} / {d125:.3f}")
         return
     rows = []
     for folder in ensure_segments(Path(args.data), args.segments, args.frames):

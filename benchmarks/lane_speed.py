@@ -1,6 +1,8 @@
 """Lane detection speed on this machine: batch 1, the whole forward pass (the depth network,
-the point cloud and both pathways of the lane network, and decoding), for the ``tiny`` and
-``paper`` configurations with random weights (speed does not depend on training).
+the point cloud and both pathways of the lane network), for the ``tiny`` and ``paper``
+configurations with random weights (speed does not depend on training). Decoding (score
+threshold and NMS) is left out: with random weights nearly every anchor passes the threshold,
+which a trained network's scores do not.
 
 Prints frames/s (median of timed runs), GFLOPs per frame (torch's FLOP counter: convolutions
 and matrix products), the achieved GFLOP/s as a fraction of a large fp32 matmul's GFLOP/s
@@ -22,8 +24,6 @@ from torch.utils.flop_counter import FlopCounterMode
 from model.depth3dlane import Depth3DLane, lane_net_config
 from model.depth_net import DepthNet, depth_from_disparity
 from model.depth_training import depth_config
-from model.lane_anchors import ANCHOR_Y
-from model.lane_decode import decode_lanes
 
 
 def matmul_gflops(n: int = 2048, runs: int = 5) -> float:
@@ -50,11 +50,7 @@ def pipeline(name: str):
     @torch.no_grad()
     def run():
         depth = depth_from_disparity(depth_net(image)[0])
-        out = net(image, depth, K, T)
-        return decode_lanes(
-            out.logits[0], net.anchor_x + out.dx[0], net.anchor_z + out.dz[0],
-            out.vis_logit[0], ANCHOR_Y,
-        )  # fmt: skip
+        return net(image, depth, K, T)
 
     return run
 

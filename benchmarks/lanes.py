@@ -23,11 +23,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
-from geometry.camera import mount_transform  # noqa: E402
 from geometry.gps_track import read_track  # noqa: E402
-from geometry.openlane import ego_from_openlane_extrinsic  # noqa: E402
-from geometry.transforms import se3_inverse  # noqa: E402
 from mapping_service.camera_calibration import calibrate_frames  # noqa: E402
+from mapping_service.detect_command import Camera, camera_from_json  # noqa: E402
 from model.inference import NetworkCameraEstimator, NetworkLaneDetector, read_frames  # noqa: E402
 from model.openlane_files import read_ground_truth  # noqa: E402
 from model.openlane_metric import Lane, aggregate, score_frame  # noqa: E402
@@ -35,22 +33,13 @@ from model.openlane_metric import Lane, aggregate, score_frame  # noqa: E402
 DATA = Path(__file__).parent / ".data" / "calibration"
 
 
-def cameras(folder: Path, frames: np.ndarray, fps: float, estimator) -> dict:
+def cameras(folder: Path, frames: np.ndarray, fps: float, estimator) -> dict[str, Camera]:
     truth = json.loads((folder / "calibration.json").read_text())
-    out = {
-        "true": (
-            np.asarray(truth["intrinsic"], float),
-            se3_inverse(ego_from_openlane_extrinsic(np.asarray(truth["extrinsic"], float))),
-        )
-    }
+    out = {"true": camera_from_json(truth)}
     if estimator is not None:
         cal, _ = calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"))
-        if cal.K is not None:
-            mount = mount_transform(
-                cal.camera_height_m.value,
-                *np.radians([cal.pitch_deg.value, cal.roll_deg.value, cal.yaw_deg.value]),
-            )
-            out["self-calibrated"] = (cal.K, se3_inverse(mount))
+        if cal.fx is not None:
+            out["self-calibrated"] = camera_from_json(cal.to_json())
     return out
 
 
@@ -80,8 +69,8 @@ def main() -> None:
         for i in range(0, len(frames), args.every):
             _, gt = read_ground_truth(folder / "lanes" / f"{i:06d}.json")
             for name, det in detectors.items():
-                for cam, (K, T) in cams.items():
-                    found = det.detect(frames[i], K, T)
+                for cam, camera in cams.items():
+                    found = det.detect(frames[i], camera.K, camera.T_cam_from_ego)
                     pred = [Lane(d.points, d.category) for d in found]
                     scores.setdefault((name, cam), []).append(score_frame(gt, pred))
     print(f"3D lanes on {len(folders)} held-out segments, every {args.every}th frame")

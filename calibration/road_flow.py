@@ -27,7 +27,7 @@ ROAD_BELOW = 0.12  # road points lie this fraction of the height below the focus
 ROAD_BAND = (0.15, 0.85)  # and within this span of the width
 
 
-def road_tracks(target_px, source_px, foe_px, width: int, height: int) -> np.ndarray:
+def road_tracks(target_px, foe_px, width: int, height: int) -> np.ndarray:
     """Mask of the tracks in the image region where the road usually is."""
     u, v = target_px[:, 0], target_px[:, 1]
     return (

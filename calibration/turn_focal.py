@@ -55,7 +55,7 @@ def _rotated(uv: np.ndarray, camera: PinholeCamera, rotvec: np.ndarray) -> np.nd
     return camera.project(rays)[0]
 
 
-def off_radial(target_px, source_px, from_px, foe_px) -> np.ndarray:
+def off_radial(source_px, from_px, foe_px) -> np.ndarray:
     """Pixels by which each flow (from ``from_px`` to ``source_px``) misses the line through
     the focus of expansion: zero for pure forward motion."""
     d = source_px - from_px
@@ -73,7 +73,7 @@ def focus_of_expansion(target_px: np.ndarray, source_px: np.ndarray) -> np.ndarr
     w = 1.0 / (np.linalg.norm(d, axis=1) + 0.05)
     for _ in range(5):
         e = np.linalg.lstsq(A * w[:, None], b * w, rcond=None)[0]
-        r = np.abs(off_radial(target_px, source_px, target_px, e))
+        r = np.abs(off_radial(source_px, target_px, e))
         scale = 1.4826 * np.median(r) + 0.05
         w = 1.0 / (np.linalg.norm(d, axis=1) + 0.05) / np.maximum(1.0, r / (2 * scale))
     return e
@@ -97,7 +97,7 @@ def pair_yaw(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray) ->
     def loss(psi: float) -> float:
         moved = _rotated(target_px, camera, -psi * axis)
         foe = _rotated(foe_px[None], camera, -0.5 * psi * axis)[0]
-        r = off_radial(target_px, source_px, moved, foe) / ROBUST_PX
+        r = off_radial(source_px, moved, foe) / ROBUST_PX
         return float(np.sum(np.sqrt(1.0 + r * r) - 1.0))
 
     opts = {"xatol": 1e-5}

@@ -15,15 +15,13 @@ from calibration.focal_fit import FocalObservations, fit_focal
 from calibration.mounting import GroundPlane, fit_ground_plane
 from calibration.road_flow import road_plane, road_tracks
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
-from calibration.turn_focal import STRAIGHT_RZ as STRAIGHT_CHAIN_RZ
-from calibration.turn_focal import focal_from_turns
+from calibration.turn_focal import STRAIGHT_RZ, focal_from_turns
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import pair_offset
 from geometry.gps_track import GpsTrack
 from model.inference import CameraEstimator, track_features
 
 BATCH = 16
-STRAIGHT_RZ = 0.004  # rad per pair: pairs turning less than this give the travel direction
 DEPTH_FRAMES = 24  # frames whose depth the ground plane is fitted to
 ROAD_MAX_DEPTH_M = 25.0
 MIN_FLOW_PLANES = 5  # straight pairs whose road flow must give a plane to be trusted
@@ -68,8 +66,8 @@ def flow_planes(
     ahead /= np.linalg.norm(ahead)
     planes = []
     for i, (a, b) in enumerate(tracks):
-        if abs(turn[i]) < STRAIGHT_CHAIN_RZ and driven[i] > MIN_BASELINE_M:
-            road = road_tracks(a, b, foe_px, camera.width, camera.height)
+        if abs(turn[i]) < STRAIGHT_RZ and driven[i] > MIN_BASELINE_M:
+            road = road_tracks(a, foe_px, camera.width, camera.height)
             planes.append(road_plane(a[road], b[road], camera, driven[i] * ahead, seed=i))
     return planes
 

@@ -43,21 +43,25 @@ def read_camera(path: Path) -> Camera:
         raise CameraFileError(f"{path}: no such file") from None
     except json.JSONDecodeError as e:
         raise CameraFileError(f"{path}: not JSON ({e})") from None
+    return camera_from_json(data, str(path))
+
+
+def camera_from_json(data: dict, source: str = "camera") -> Camera:
+    """A camera from a ``calibration.json`` dict or ``SegmentCalibration.to_json()``."""
+    if "intrinsic" not in data and data.get("fx") is None:
+        raise CameraFileError(
+            f"{source}: the calibration has no focal length ({data.get('verdict')})"
+        )
     try:
-        if "intrinsic" in data and "extrinsic" in data:
+        if "intrinsic" in data:
             K = np.asarray(data["intrinsic"], dtype=float).reshape(3, 3)
             T_ego_from_cam = ego_from_openlane_extrinsic(np.asarray(data["extrinsic"], float))
         else:
-            if data.get("fx") is None:
-                verdict = data.get("verdict")
-                raise CameraFileError(f"{path}: the calibration has no focal length ({verdict})")
             K = np.array([[data["fx"], 0, data["cx"]], [0, data["fy"], data["cy"]], [0, 0, 1.0]])
             angles = (np.radians(data.get(k) or 0.0) for k in ("pitch_deg", "roll_deg", "yaw_deg"))
             T_ego_from_cam = mount_transform(float(data["camera_height_m"]), *angles)
     except (KeyError, TypeError, ValueError) as e:
-        if isinstance(e, CameraFileError):
-            raise
-        raise CameraFileError(f"{path}: not a camera file ({e!r})") from None
+        raise CameraFileError(f"{source}: not a camera file ({e!r})") from None
     return Camera(K, se3_inverse(T_ego_from_cam))
 
 

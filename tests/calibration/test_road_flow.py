@@ -53,7 +53,7 @@ def test_too_few_tracks_give_no_plane_and_the_road_region_is_below_the_horizon()
     target, source, travel, _ = straight_pair(1.6, 1.0, 0.0)
     assert road_plane(target[:6], source[:6], CAMERA, travel) is None
     sky = np.array([[240.0, 40.0], [240.0, 300.0], [10.0, 300.0]])
-    assert road_tracks(sky, sky, np.array([240.0, 150.0]), 480, 320).tolist() == [
+    assert road_tracks(sky, np.array([240.0, 150.0]), 480, 320).tolist() == [
         False,
         True,
         False,

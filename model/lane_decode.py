@@ -31,19 +31,22 @@ def filled_visibility(vis: torch.Tensor) -> torch.Tensor:
 
 
 def nms(x: torch.Tensor, z: torch.Tensor, vis: torch.Tensor, score: torch.Tensor) -> list[int]:
-    """Indices kept by greedy 3D NMS, best first."""
+    """Indices kept by greedy 3D NMS, best first: each kept proposal suppresses every
+    lower-scored one within ``NMS_M`` of it (distances from one proposal to all the others
+    at once)."""
+    order = torch.argsort(score, descending=True)
+    x, z, vis = x[order], z[order], vis[order]
+    alive = torch.ones(len(order), dtype=torch.bool)
     kept: list[int] = []
-    for i in torch.argsort(score, descending=True).tolist():
-        near = False
-        for j in kept:
-            both = vis[i] & vis[j]
-            if both.any():
-                d = torch.sqrt((x[i] - x[j]) ** 2 + (z[i] - z[j]) ** 2)[both].mean()
-                near = bool(d <= NMS_M)
-            if near:
-                break
-        if not near:
-            kept.append(i)
+    for i in range(len(order)):
+        if not alive[i]:
+            continue
+        kept.append(int(order[i]))
+        both = (vis[i] & vis[i + 1 :]).float()
+        dist = torch.sqrt((x[i + 1 :] - x[i]) ** 2 + (z[i + 1 :] - z[i]) ** 2)
+        n = both.sum(1)
+        mean = (dist * both).sum(1) / n.clamp_min(1.0)
+        alive[i + 1 :] &= ~((n > 0) & (mean <= NMS_M))
     return kept
 
 

@@ -36,8 +36,14 @@ class LaneTrainingConfig:
 
 
 def lane_training_config(net: str) -> LaneTrainingConfig:
-    """The paper trains 25 epochs; the CPU-sized nets fewer (see model/checkpoints/README.md)."""
-    return LaneTrainingConfig(net, epochs=25 if net.startswith("paper") else 8)
+    """The paper's schedule for ``paper`` (25 epochs from ImageNet weights). The CPU-sized
+    nets start from random weights and get an hour on two cores: three cycles (nine epochs)
+    of every second frame (neighbouring frames are nearly the same picture) at five times
+    the rate, 1e-3 to 1e-4 (on twelve frames, 150 steps at 1e-3 fitted the classes and z
+    twice as far as 2e-4; model/checkpoints/README.md)."""
+    if net.startswith("paper"):
+        return LaneTrainingConfig(net, epochs=25)
+    return LaneTrainingConfig(net, epochs=9, lr=1e-3, min_lr=1e-4, every=2)
 
 
 def learning_rate_factor(cfg: LaneTrainingConfig, step: int, steps_per_epoch: int) -> float:

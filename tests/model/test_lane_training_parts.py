@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model.lane_anchors import ANCHOR_Y, anchor_set
-from model.lane_decode import decode_lanes, filled_visibility
+from model.lane_decode import decode_lanes, filled_visibility, nms
 from model.lane_loss import ALPHA, LaneHeadOutput, focal_loss, lane_loss
 from model.lane_targets import NEGATIVES, POSITIVES, assign, lane_targets
 
@@ -84,3 +84,15 @@ def test_decoding_keeps_the_best_of_near_duplicates():
 def test_visibility_gaps_are_filled_between_the_first_and_last_visible_sample():
     v = torch.tensor([[0.1, 0.9, 0.2, 0.8, 0.1]])
     assert filled_visibility(v).tolist() == [[False, True, True, True, False]]
+
+
+def test_nms_is_greedy_a_suppressed_proposal_suppresses_nothing():
+    N = len(ANCHOR_Y)
+    x = torch.tensor([[0.0] * N, [1.5] * N, [3.0] * N])  # 1.5 m apart: each near the next
+    vis = torch.ones(3, N, dtype=torch.bool)
+    kept = nms(x, torch.zeros(3, N), vis, torch.tensor([0.9, 0.8, 0.7]))
+    assert kept == [0, 2]
+    disjoint = vis.clone()
+    disjoint[0, N // 2 :] = False
+    disjoint[1, : N // 2] = False  # no sample both see: no distance, no suppression
+    assert nms(x, torch.zeros(3, N), disjoint, torch.tensor([0.9, 0.8, 0.7])) == [0, 1]

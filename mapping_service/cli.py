@@ -79,6 +79,9 @@ def _train(args: argparse.Namespace) -> int:
     with tqdm(unit="step", desc=f"train {args.what} ({config})", disable=args.quiet) as bar:
 
         def progress(step: int, record: dict) -> None:
+            if bar.total is None:  # known once the data is read; a resumed run starts part way
+                bar.reset(total=record["total_steps"])
+                bar.update(step - 1)
             bar.update(1)
             post = {k: f"{record[k]:.3f}" for k in shown}
             bar.set_postfix(epoch=record["epoch"], loss=f"{record['loss']:.4f}", **post)

@@ -129,6 +129,7 @@ def train(
                 record = {
                     "epoch": run.epoch,
                     "step": run.step,
+                    "total_steps": cfg.epochs * len(loader),
                     "loss": loss.total.item(),
                     "photometric": loss.photometric,
                     "smoothness": loss.smoothness,

@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import torch
 
-from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT
+from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT, DEFAULT_LANES_CHECKPOINT
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run
 from model.feature_tracks import track_features
@@ -22,6 +22,8 @@ from model.lane_detector import NetworkLaneDetector
 from model.segment_data import decode_video
 
 __all__ = [
+    "DEFAULT_DEPTH_CHECKPOINT",
+    "DEFAULT_LANES_CHECKPOINT",
     "CameraEstimator",
     "DetectedLane",
     "LaneDetector",

@@ -143,6 +143,7 @@ def train(
                 record = {
                     "epoch": run.epoch,
                     "step": run.step,
+                    "total_steps": cfg.epochs * steps_per_epoch,
                     "loss": float(loss.total.detach()),
                     "classification": loss.classification,
                     "x": loss.x,

@@ -2,7 +2,7 @@
 and cameras the lane network never saw), scored with the OpenLane metric, with the true camera
 and with the camera ``lanemap calibrate`` fits to each segment.
 
-    python benchmarks/lanes.py --checkpoint tiny=LANES.pt [--checkpoint tiny_no_bev=...]
+    python benchmarks/lanes.py [--checkpoint tiny=LANES.pt --checkpoint tiny_no_bev=...]
         [--every 10] [--no-self-calibrated]
 
 Prints one row per (checkpoint, camera): F1, category accuracy (%), x and z errors near/far
@@ -13,6 +13,7 @@ Prints one row per (checkpoint, camera): F1, category accuracy (%), x and z erro
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -26,11 +27,26 @@ import numpy as np  # noqa: E402
 from geometry.gps_track import read_track  # noqa: E402
 from mapping_service.camera_calibration import calibrate_frames  # noqa: E402
 from mapping_service.detect_command import Camera, camera_from_json  # noqa: E402
-from model.inference import NetworkCameraEstimator, NetworkLaneDetector, read_frames  # noqa: E402
+from model.inference import (  # noqa: E402
+    DEFAULT_LANES_CHECKPOINT,
+    NetworkCameraEstimator,
+    NetworkLaneDetector,
+    read_frames,
+)
 from model.openlane_files import read_ground_truth  # noqa: E402
 from model.openlane_metric import Lane, aggregate, score_frame  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "calibration"
+
+
+def held_out_segments(root: Path, segments: int, frames: int) -> list[Path]:
+    """The calibration benchmark's segments, recorded by it first if they are missing."""
+    spec = importlib.util.spec_from_file_location(
+        "calibration_benchmark", Path(__file__).with_name("calibration.py")
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.ensure_segments(root, segments, frames)
 
 
 def cameras(folder: Path, frames: np.ndarray, fps: float, estimator) -> dict[str, Camera]:
@@ -45,23 +61,23 @@ def cameras(folder: Path, frames: np.ndarray, fps: float, estimator) -> dict[str
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkpoint", action="append", required=True, help="NAME=PATH")
+    parser.add_argument(
+        "--checkpoint", action="append", help="NAME=PATH, repeatable (default: the shipped tiny)"
+    )
     parser.add_argument("--data", default=str(DATA))
+    parser.add_argument("--segments", type=int, default=24, help="as benchmarks/calibration.py")
+    parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--every", type=int, default=10, help="score every n-th frame")
     parser.add_argument("--no-self-calibrated", action="store_true")
     args = parser.parse_args()
     detectors = {}
-    for item in args.checkpoint:
+    for item in args.checkpoint or [f"tiny={DEFAULT_LANES_CHECKPOINT}"]:
         name, _, path = item.partition("=")
         detectors[name] = NetworkLaneDetector(Path(path))
     estimator = None if args.no_self_calibrated else NetworkCameraEstimator()
     scores: dict[tuple[str, str], list] = {}
     uncalibrated = 0
-    folders = sorted(
-        p
-        for p in Path(args.data).glob("*/segments/*")
-        if (p / "lanes").is_dir() and "long" not in str(p)
-    )
+    folders = held_out_segments(Path(args.data), args.segments, args.frames)
     for folder in folders:
         frames, fps = read_frames(folder / "video.mp4")
         cams = cameras(folder, frames, fps, estimator)

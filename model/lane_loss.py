@@ -48,8 +48,11 @@ def lane_loss(
     anchor_z: torch.Tensor,
     targets: list[LaneTargets],
     generator: torch.Generator | None = None,
+    cls_weight: float = 1.0,
 ) -> LaneLossBreakdown:
-    """The batch's mean loss; ``anchor_x, anchor_z (M, N)``; one ``LaneTargets`` per image."""
+    """The batch's mean loss; ``anchor_x, anchor_z (M, N)``; one ``LaneTargets`` per image.
+    ``cls_weight`` scales the focal term in the total (Anchor3DLane weighs every term 1; the
+    breakdown's parts are unweighted)."""
     parts = {"cls": [], "x": [], "z": [], "vis": []}
     for b, tg in enumerate(targets):
         a = assign(anchor_x, anchor_z, tg, generator)
@@ -68,5 +71,5 @@ def lane_loss(
         parts["vis"].append((torch.sigmoid(out.vis_logit[b, a.positive]) - vis).abs().mean())
     B = len(targets)
     mean = {k: torch.stack(v).sum() / B if v else out.dx.sum() * 0.0 for k, v in parts.items()}
-    total = mean["cls"] + mean["x"] + mean["z"] + mean["vis"]
+    total = cls_weight * mean["cls"] + mean["x"] + mean["z"] + mean["vis"]
     return LaneLossBreakdown(total, *(float(mean[k].detach()) for k in ("cls", "x", "z", "vis")))

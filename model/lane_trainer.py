@@ -33,6 +33,12 @@ class LaneTrainingConfig:
     cycle_epochs: int = 3
     cycle_decay: float = 0.95
     every: int = 1  # train on every n-th frame of the segments
+    #: The focal term's weight in the total. The classes' gradient reaches the shared trunk
+    #: from every sampled anchor, the offsets' from the few positives: a narrow trunk trained
+    #: from scratch then learns the classes and not the offsets (twelve frames, 90 steps at
+    #: 1e-3: x error 0.53 m with weight 1, 0.40 with 0.1, 0.30 with 0.01, 0.12 with the x term
+    #: alone). The class head itself sees only this term, so Adam's steps there do not shrink.
+    cls_weight: float = 1.0
 
 
 def lane_training_config(net: str) -> LaneTrainingConfig:
@@ -40,10 +46,11 @@ def lane_training_config(net: str) -> LaneTrainingConfig:
     nets start from random weights and get an hour on two cores: three cycles (nine epochs)
     of every second frame (neighbouring frames are nearly the same picture) at five times
     the rate, 1e-3 to 1e-4 (on twelve frames, 150 steps at 1e-3 fitted the classes and z
-    twice as far as 2e-4; model/checkpoints/README.md)."""
+    twice as far as 2e-4), the focal term weighted 0.01 (``cls_weight``); see
+    model/checkpoints/README.md."""
     if net.startswith("paper"):
         return LaneTrainingConfig(net, epochs=25)
-    return LaneTrainingConfig(net, epochs=9, lr=1e-3, min_lr=1e-4, every=2)
+    return LaneTrainingConfig(net, epochs=9, lr=1e-3, min_lr=1e-4, every=2, cls_weight=0.01)
 
 
 def learning_rate_factor(cfg: LaneTrainingConfig, step: int, steps_per_epoch: int) -> float:
@@ -135,7 +142,9 @@ def train(
                 for group in run.optimizer.param_groups:
                     group["lr"] = cfg.lr * learning_rate_factor(cfg, run.step, steps_per_epoch)
                 outputs = run.net(**inputs)
-                loss = lane_loss(outputs, run.net.anchor_x, run.net.anchor_z, targets, generator)
+                loss = lane_loss(
+                    outputs, run.net.anchor_x, run.net.anchor_z, targets, generator, cfg.cls_weight
+                )
                 run.optimizer.zero_grad(set_to_none=True)
                 loss.total.backward()
                 run.optimizer.step()

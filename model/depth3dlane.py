@@ -40,6 +40,7 @@ class LaneNetConfig:
     cls_hidden: int
     reg_hidden: int
     use_bev: bool = True
+    offset_aux: bool = False  # the training-only offset field (model.lane_offset_field)
 
 
 #: The paper's bird's-eye view: +-20 m across, up to 80 m ahead.
@@ -56,8 +57,9 @@ def lane_net_paper() -> LaneNetConfig:
 def lane_net_tiny() -> LaneNetConfig:
     grid = replace(PAPER_GRID, pillar_m=0.64)
     return LaneNetConfig(
-        "tiny", (256, 160), (16, 32, 64, 128), (16, 32, 64, 64), 32, 32, 32, grid, 128, 32
-    )
+        "tiny", (256, 160), (16, 32, 64, 128), (16, 32, 64, 64), 32, 32, 32, grid, 128, 32,
+        offset_aux=True,
+    )  # fmt: skip
 
 
 def lane_net_config(name: str) -> LaneNetConfig:
@@ -90,6 +92,7 @@ class Depth3DLane(nn.Module):
         self.register_buffer("feat_y", torch.tensor(FEATURE_Y, dtype=torch.float32), False)
         self.fv = ResNet18(3, cfg.fv_widths, dilate=True)
         self.fv_proj = nn.Conv2d(cfg.fv_widths[-1], cfg.fv_dim, 1)
+        self.offset_head = nn.Conv2d(cfg.fv_dim, 1, 1) if cfg.offset_aux else None
         per_point = cfg.fv_dim
         if cfg.use_bev:
             self.pillars = PillarFeatureNet(cfg.grid, FEATURES, cfg.pillar_channels)
@@ -128,6 +131,7 @@ class Depth3DLane(nn.Module):
             self.x_head(per_anchor),
             self.z_head(per_anchor),
             self.vis_head(per_anchor),
+            self.offset_head(fv) if self.offset_head is not None and self.training else None,
         )
 
     def trainable_parameters(self) -> int:

@@ -25,6 +25,9 @@ class LaneHeadOutput:
     dx: torch.Tensor
     dz: torch.Tensor
     vis_logit: torch.Tensor
+    #: ``(B, 1, h, w)``: the front view's auxiliary offset field (``model.lane_offset_field``)
+    #: where the config has it.
+    fv_offset: torch.Tensor | None = None
 
 
 @dataclass(frozen=True)

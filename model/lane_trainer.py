@@ -19,8 +19,10 @@ from model import checkpoint
 from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT
 from model.depth3dlane import Depth3DLane, lane_net_config
 from model.depth_trainer import load_run as load_depth_run
+from model.lane_anchors import ANCHOR_Y
 from model.lane_data import LaneDataset, collate, simulator_samples
 from model.lane_loss import lane_loss
+from model.lane_offset_field import offset_field_loss
 
 
 @dataclass(frozen=True)
@@ -39,18 +41,19 @@ class LaneTrainingConfig:
     #: 1e-3: x error 0.53 m with weight 1, 0.40 with 0.1, 0.30 with 0.01, 0.12 with the x term
     #: alone). The class head itself sees only this term, so Adam's steps there do not shrink.
     cls_weight: float = 1.0
+    offset_weight: float = 1.0  # the auxiliary offset field's, where the net has one
 
 
 def lane_training_config(net: str) -> LaneTrainingConfig:
     """The paper's schedule for ``paper`` (25 epochs from ImageNet weights). The CPU-sized
-    nets start from random weights and get an hour on two cores: three cycles (nine epochs)
+    nets start from random weights and get under an hour on two cores: two cycles (six epochs)
     of every second frame (neighbouring frames are nearly the same picture) at five times
     the rate, 1e-3 to 1e-4 (on twelve frames, 150 steps at 1e-3 fitted the classes and z
     twice as far as 2e-4), the focal term weighted 0.01 (``cls_weight``); see
     model/checkpoints/README.md."""
     if net.startswith("paper"):
         return LaneTrainingConfig(net, epochs=25)
-    return LaneTrainingConfig(net, epochs=9, lr=1e-3, min_lr=1e-4, every=2, cls_weight=0.01)
+    return LaneTrainingConfig(net, epochs=6, lr=1e-3, min_lr=1e-4, every=2, cls_weight=0.01)
 
 
 def learning_rate_factor(cfg: LaneTrainingConfig, step: int, steps_per_epoch: int) -> float:
@@ -145,19 +148,27 @@ def train(
                 loss = lane_loss(
                     outputs, run.net.anchor_x, run.net.anchor_z, targets, generator, cfg.cls_weight
                 )
+                total, offset = loss.total, 0.0
+                if outputs.fv_offset is not None:
+                    aux = offset_field_loss(
+                        outputs.fv_offset, inputs["K"], inputs["T_cam_from_ego"], targets,
+                        ANCHOR_Y, inputs["image"].shape[-1] / outputs.fv_offset.shape[-1],
+                    )  # fmt: skip
+                    total, offset = total + cfg.offset_weight * aux, float(aux.detach())
                 run.optimizer.zero_grad(set_to_none=True)
-                loss.total.backward()
+                total.backward()
                 run.optimizer.step()
                 run.step += 1
                 record = {
                     "epoch": run.epoch,
                     "step": run.step,
                     "total_steps": cfg.epochs * steps_per_epoch,
-                    "loss": float(loss.total.detach()),
+                    "loss": float(total.detach()),
                     "classification": loss.classification,
                     "x": loss.x,
                     "z": loss.z,
                     "visibility": loss.visibility,
+                    "offset_field": offset,
                     "lr": run.optimizer.param_groups[0]["lr"],
                     "seconds": time.perf_counter() - start,
                 }

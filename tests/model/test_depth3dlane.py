@@ -8,6 +8,7 @@ import torch
 from model.depth3dlane import Depth3DLane, lane_net_config
 from model.lane_anchors import ANCHOR_Y
 from model.lane_loss import lane_loss
+from model.lane_offset_field import offset_field_loss
 from model.lane_targets import lane_targets
 
 PAPER_PARAMETERS = 26.9e6  # the paper's Table I
@@ -37,8 +38,11 @@ def test_the_paper_config_is_about_the_papers_size():
 def test_every_parameter_gets_a_gradient(name):
     net = Depth3DLane(lane_net_config(name))
     inputs, targets = batch(net.config)
-    loss = lane_loss(net(*inputs), net.anchor_x, net.anchor_z, targets, torch.Generator())
-    loss.total.backward()
+    out = net(*inputs)
+    loss = lane_loss(out, net.anchor_x, net.anchor_z, targets, torch.Generator()).total
+    if net.config.offset_aux:  # the training-only head learns from the offset field
+        loss = loss + offset_field_loss(out.fv_offset, *inputs[2:], targets, ANCHOR_Y, 8)
+    loss.backward()
     missing = [n for n, p in net.named_parameters() if p.grad is None or not p.grad.abs().sum()]
     assert missing == []
     assert hasattr(net, "pillars") == (name == "tiny")

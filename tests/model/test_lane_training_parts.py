@@ -7,6 +7,7 @@ import torch
 from model.lane_anchors import ANCHOR_Y, anchor_set
 from model.lane_decode import decode_lanes, filled_visibility, nms
 from model.lane_loss import ALPHA, LaneHeadOutput, focal_loss, lane_loss
+from model.lane_offset_field import offset_field
 from model.lane_targets import NEGATIVES, POSITIVES, assign, lane_targets
 
 ANCHORS = anchor_set()
@@ -96,3 +97,17 @@ def test_nms_is_greedy_a_suppressed_proposal_suppresses_nothing():
     disjoint[0, N // 2 :] = False
     disjoint[1, : N // 2] = False  # no sample both see: no distance, no suppression
     assert nms(x, torch.zeros(3, N), disjoint, torch.tensor([0.9, 0.8, 0.7])) == [0, 1]
+
+
+def test_the_offset_field_points_each_cell_to_the_nearest_lane_in_its_row():
+    slanted = np.array([[10.3, 2.0], [14.3, 6.0]])  # (column, row): one cell right per row
+    beside = np.array([[20.0, 0.0], [20.0, 8.0]])
+    field, valid = offset_field([slanted, beside], h=8, w=32)
+    row = 3  # centre 3.5: the slanted lane crosses at column 11.8
+    assert field[row, 11] == pytest.approx(11.8 - 11.5)
+    assert field[row, 9] == pytest.approx(11.8 - 9.5)
+    assert valid[row].tolist() == [
+        abs(c + 0.5 - 11.8) <= 4 or abs(c + 0.5 - 20) <= 4 for c in range(32)
+    ]
+    assert field[row, 17] == pytest.approx(20.0 - 17.5)  # nearer the other lane
+    assert not valid[0, :16].any()  # above the slanted lane's first row: only the other

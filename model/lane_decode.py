@@ -1,7 +1,10 @@
 """From proposals to lanes (Anchor3DLane's inference): a proposal's score is one minus its
 background probability; those above ``CONF`` are kept, their visibility thresholded at 0.5
 and its gaps between the first and last visible sample filled, and a greedy 3D NMS drops any
-proposal within ``NMS_M`` (mean x/z distance over the samples both see) of a better one."""
+proposal within ``NMS_M`` (mean x/z distance over the samples both see) of a better one.
+What survives is reported if its score is above ``TEST_CONF``: Anchor3DLane's OpenLane
+``test_conf``, applied before the predictions are written, since the official evaluator
+takes every lane it is given."""
 
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ import torch
 
 CONF = 0.2
 NMS_M = 2.0
+TEST_CONF = 0.5
 
 
 @dataclass(frozen=True)
@@ -64,7 +68,7 @@ def decode_lanes(
     lanes = []
     for k in nms(xs, zs, vis, s):
         v = vis[k].cpu().numpy()
-        if v.sum() < 2:
+        if v.sum() < 2 or s[k] <= TEST_CONF:
             continue
         pts = np.stack([xs[k].cpu().numpy()[v], y[v], zs[k].cpu().numpy()[v]], 1)
         category = int(prob[keep[k], 1:].argmax()) + 1

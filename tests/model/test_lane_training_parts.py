@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model.lane_anchors import ANCHOR_Y, anchor_set
-from model.lane_decode import decode_lanes, filled_visibility, nms
+from model.lane_decode import CONF, TEST_CONF, decode_lanes, filled_visibility, nms
 from model.lane_loss import ALPHA, LaneHeadOutput, focal_loss, lane_loss
 from model.lane_offset_field import offset_field
 from model.lane_targets import NEGATIVES, POSITIVES, assign, lane_targets
@@ -111,3 +111,15 @@ def test_the_offset_field_points_each_cell_to_the_nearest_lane_in_its_row():
     ]
     assert field[row, 17] == pytest.approx(20.0 - 17.5)  # nearer the other lane
     assert not valid[0, :16].any()  # above the slanted lane's first row: only the other
+
+
+def test_proposals_between_the_nms_and_the_test_thresholds_are_not_reported():
+    N = len(ANCHOR_Y)
+    x = torch.tensor([[1.8] * N, [-1.8] * N])
+    logits = torch.full((2, 21), -30.0)
+    logits[:, 0] = 0.0
+    logits[0, 1] = float(np.log(0.4 / 0.6))  # score 0.4: past CONF, short of TEST_CONF
+    logits[1, 1] = float(np.log(0.9 / 0.1))  # score 0.9
+    lanes = decode_lanes(logits, x, torch.zeros(2, N), torch.full((2, N), 5.0), ANCHOR_Y)
+    assert [round(ln.score, 3) for ln in lanes] == [0.9]
+    assert CONF < 0.4 < TEST_CONF

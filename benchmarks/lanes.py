@@ -24,7 +24,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
-from geometry.gps_track import read_track  # noqa: E402
+from geometry.gps_files import read_track  # noqa: E402
 from mapping_service.camera_calibration import calibrate_frames  # noqa: E402
 from mapping_service.detect_command import Camera, camera_from_json  # noqa: E402
 from model.inference import (  # noqa: E402

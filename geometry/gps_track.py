@@ -1,25 +1,16 @@
-"""GPS tracks as vehicles upload them (CSV or GPX), with times relative to the first video
-frame, and what training and mapping need from them: positions, distances and turns at any
-time."""
+"""A GPS track, with times relative to the first video frame, and what training and mapping
+need from it: positions, distances and turns at any time. ``geometry.gps_files`` reads the
+file formats vehicles upload."""
 
 from __future__ import annotations
 
-import csv
-import io
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from datetime import datetime
-from pathlib import Path
 
 import numpy as np
 
 from geometry.geodesy import LocalENU
 
 COURSE_WINDOW_S = 1.0
-
-
-class GpsFormatError(ValueError):
-    """The file is not a GPS track this module can read; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -93,62 +84,3 @@ def _moving_average(t: np.ndarray, x: np.ndarray, window_s: float) -> np.ndarray
     gaps = np.concatenate([[0], np.cumsum(np.isnan(x))])
     mean = (csum[hi] - csum[lo]) / (hi - lo)
     return np.where(gaps[hi] > gaps[lo], np.nan, mean)
-
-
-def _check(t, lat, lon) -> None:
-    if len(t) < 2:
-        raise GpsFormatError("a GPS track needs at least two fixes")
-    if not (np.all(np.abs(lat) <= 90) and np.all(np.abs(lon) <= 180)):
-        raise GpsFormatError("latitude must lie in [-90, 90] and longitude in [-180, 180]")
-    if not np.all(np.diff(t) > 0):
-        raise GpsFormatError("fix times must be strictly increasing")
-
-
-def parse_csv(text: str) -> GpsTrack:
-    """CSV with a header ``t,lat,lon[,alt,speed,heading]``, t in seconds from the first frame,
-    heading the course over ground in degrees clockwise from north."""
-    rows = list(csv.DictReader(io.StringIO(text)))
-    if not rows or not {"t", "lat", "lon"} <= set(rows[0]):
-        raise GpsFormatError("CSV GPS needs a header with at least the columns t,lat,lon")
-    try:
-        col = {
-            k: np.array([float(r[k]) if r.get(k) not in (None, "") else np.nan for r in rows])
-            for k in ("t", "lat", "lon", "alt", "speed", "heading")
-        }
-    except ValueError as err:
-        raise GpsFormatError(f"CSV GPS has a value that is not a number: {err}") from None
-    _check(col["t"], col["lat"], col["lon"])
-    return GpsTrack(col["t"], col["lat"], col["lon"], col["alt"], col["speed"], col["heading"])
-
-
-def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
-    """GPX 1.0 or 1.1 track points; times become seconds from ``start`` (default: the first
-    fix). GPX 1.0's ``speed`` and ``course`` elements are read when present."""
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as err:
-        raise GpsFormatError(f"GPX is not well-formed XML: {err}") from None
-    points = [el for el in root.iter() if el.tag.rsplit("}", 1)[-1] == "trkpt"]
-    if not points:
-        raise GpsFormatError("GPX has no track points (trkpt)")
-    lat, lon, alt, speed, course, stamps = [], [], [], [], [], []
-    for p in points:
-        child = {c.tag.rsplit("}", 1)[-1]: c.text for c in p}
-        try:
-            lat.append(float(p.attrib["lat"]))
-            lon.append(float(p.attrib["lon"]))
-            stamps.append(datetime.fromisoformat(child["time"].replace("Z", "+00:00")))
-        except (KeyError, ValueError, AttributeError):
-            raise GpsFormatError("every GPX track point needs lat, lon and a time") from None
-        alt.append(float(child["ele"]) if child.get("ele") else np.nan)
-        speed.append(float(child["speed"]) if child.get("speed") else np.nan)
-        course.append(float(child["course"]) if child.get("course") else np.nan)
-    origin = start or stamps[0]
-    t = np.array([(s - origin).total_seconds() for s in stamps])
-    _check(t, np.array(lat), np.array(lon))
-    return GpsTrack(*(np.array(v) for v in (t, lat, lon, alt, speed, course)))
-
-
-def read_track(path: Path) -> GpsTrack:
-    text = Path(path).read_text()
-    return parse_gpx(text) if text.lstrip().startswith("<") else parse_csv(text)

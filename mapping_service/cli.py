@@ -111,7 +111,7 @@ def _train(args: argparse.Namespace) -> int:
 def _calibrate(args: argparse.Namespace) -> int:
     import json
 
-    from geometry.gps_track import GpsFormatError, read_track
+    from geometry.gps_files import GpsFormatError, read_track
     from mapping_service.camera_calibration import calibrate_frames
     from model.inference import NetworkCameraEstimator, read_frames
 

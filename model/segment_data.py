@@ -18,7 +18,7 @@ import torch
 from torch.utils.data import Dataset
 
 from geometry.frame_pairs import pair_offset
-from geometry.gps_track import read_track
+from geometry.gps_files import read_track
 
 
 @dataclass

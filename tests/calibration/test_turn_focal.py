@@ -17,7 +17,7 @@ from calibration.turn_focal import (
 )
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import pair_offset
-from geometry.gps_track import read_track
+from geometry.gps_files import read_track
 from geometry.transforms import so3_exp
 from model.inference import read_frames, track_features
 

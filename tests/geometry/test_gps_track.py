@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from geometry.geodesy import LocalENU
-from geometry.gps_track import GpsFormatError, GpsTrack, parse_csv, parse_gpx, read_track
+from geometry.gps_files import GpsFormatError, parse_csv, parse_gpx, read_track
+from geometry.gps_track import GpsTrack
 
 CSV = "t,lat,lon,alt,speed,heading\n0.0,52.0,5.0,10,10.0,0\n1.0,52.00009,5.0,10,10.0,0\n"
 GPX = """<?xml version="1.0"?><gpx version="1.0" xmlns="http://www.topografix.com/GPX/1/0">

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
-from geometry.gps_track import parse_csv
+from geometry.gps_files import parse_csv
 from model.losses import gps_turn
 from sim.gps import write_csv
 from sim.recorder import SimulationRequest, plan_segments, segment_gps

@@ -1,0 +1,235 @@
+"""The GPS files vehicles upload, read into a ``GpsTrack``: CSV ``t,lat,lon[,alt,speed,heading]``,
+GPX, NMEA 0183 (RMC and GGA sentences) and GeoJSON with times. Every reader checks what the
+mapping relies on (at least two fixes, coordinates in range, times strictly increasing) and
+says what is wrong in a ``GpsFormatError``."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import xml.etree.ElementTree as ET
+from datetime import datetime, time
+from pathlib import Path
+
+import numpy as np
+
+from geometry.gps_track import GpsTrack
+
+KNOT_MPS = 1852.0 / 3600.0
+
+
+class GpsFormatError(ValueError):
+    """The file is not a GPS track LaneMap can read; the message says why."""
+
+
+def _check(t, lat, lon) -> None:
+    if len(t) < 2:
+        raise GpsFormatError("a GPS track needs at least two fixes")
+    if not (np.isfinite(t).all() and np.isfinite(lat).all() and np.isfinite(lon).all()):
+        raise GpsFormatError("every fix needs a finite time, latitude and longitude (found NaN)")
+    if not (np.all(np.abs(lat) <= 90) and np.all(np.abs(lon) <= 180)):
+        raise GpsFormatError("latitude must lie in [-90, 90] and longitude in [-180, 180]")
+    if not np.all(np.diff(t) > 0):
+        raise GpsFormatError("fix times must be strictly increasing")
+
+
+def _track(t, lat, lon, alt, speed, course) -> GpsTrack:
+    cols = [np.asarray(v, dtype=float) for v in (t, lat, lon, alt, speed, course)]
+    _check(*cols[:3])
+    return GpsTrack(*cols)
+
+
+def parse_csv(text: str) -> GpsTrack:
+    """CSV with a header ``t,lat,lon[,alt,speed,heading]``, t in seconds from the first frame,
+    heading the course over ground in degrees clockwise from north."""
+    rows = list(csv.DictReader(io.StringIO(text)))
+    if not rows or not {"t", "lat", "lon"} <= set(rows[0]):
+        raise GpsFormatError("CSV GPS needs a header with at least the columns t,lat,lon")
+    try:
+        col = {
+            k: np.array([float(r[k]) if r.get(k) not in (None, "") else np.nan for r in rows])
+            for k in ("t", "lat", "lon", "alt", "speed", "heading")
+        }
+    except ValueError as err:
+        raise GpsFormatError(f"CSV GPS has a value that is not a number: {err}") from None
+    return _track(col["t"], col["lat"], col["lon"], col["alt"], col["speed"], col["heading"])
+
+
+def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
+    """GPX 1.0 or 1.1 track points; times become seconds from ``start`` (default: the first
+    fix). GPX 1.0's ``speed`` and ``course`` elements are read when present."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        raise GpsFormatError(f"GPX is not well-formed XML: {err}") from None
+    points = [el for el in root.iter() if el.tag.rsplit("}", 1)[-1] == "trkpt"]
+    if not points:
+        raise GpsFormatError("GPX has no track points (trkpt)")
+    lat, lon, alt, speed, course, stamps = [], [], [], [], [], []
+    for p in points:
+        child = {c.tag.rsplit("}", 1)[-1]: c.text for c in p}
+        try:
+            lat.append(float(p.attrib["lat"]))
+            lon.append(float(p.attrib["lon"]))
+            stamps.append(datetime.fromisoformat(child["time"].replace("Z", "+00:00")))
+        except (KeyError, ValueError, AttributeError):
+            raise GpsFormatError("every GPX track point needs lat, lon and a time") from None
+        alt.append(float(child["ele"]) if child.get("ele") else np.nan)
+        speed.append(float(child["speed"]) if child.get("speed") else np.nan)
+        course.append(float(child["course"]) if child.get("course") else np.nan)
+    origin = start or stamps[0]
+    t = np.array([(s - origin).total_seconds() for s in stamps])
+    return _track(t, lat, lon, alt, speed, course)
+
+
+def _nmea_fields(line: str) -> list[str] | None:
+    """The fields of a sentence whose checksum (when present) is right, else None."""
+    body, _, checksum = line.strip().lstrip("$").partition("*")
+    if checksum:
+        x = 0
+        for ch in body:
+            x ^= ord(ch)
+        try:
+            if int(checksum[:2], 16) != x:
+                return None
+        except ValueError:
+            return None
+    return body.split(",")
+
+
+def _nmea_angle(value: str, hemisphere: str, degree_digits: int) -> float:
+    deg = float(value[:degree_digits]) + float(value[degree_digits:]) / 60.0
+    return -deg if hemisphere in ("S", "W") else deg
+
+
+def _nmea_time(value: str) -> time:
+    whole, _, frac = value.partition(".")
+    micro = round(float("0." + frac) * 1e6) if frac else 0
+    return time(int(whole[:2]), int(whole[2:4]), int(whole[4:6]), min(micro, 999999))
+
+
+def parse_nmea(text: str) -> GpsTrack:
+    """NMEA 0183 from any talker (GP, GN, GL, ...): RMC gives position, speed and course,
+    GGA the altitude, joined by their time of day. Fixes the receiver marks invalid (RMC
+    status V, GGA quality 0) and sentences with a wrong checksum are skipped; a time of day
+    more than 12 h before the previous one has crossed midnight."""
+    fixes: dict[str, dict] = {}
+    for line in text.splitlines():
+        f = _nmea_fields(line) if line.startswith("$") else None
+        if not f or len(f[0]) != 5:
+            continue
+        kind = f[0][2:]
+        try:
+            if kind == "RMC" and len(f) >= 10 and f[2] == "A":
+                fix = fixes.setdefault(f[1], {})
+                fix["lat"] = _nmea_angle(f[3], f[4], 2)
+                fix["lon"] = _nmea_angle(f[5], f[6], 3)
+                fix["speed"] = float(f[7]) * KNOT_MPS if f[7] else np.nan
+                fix["course"] = float(f[8]) if f[8] else np.nan
+            elif kind == "GGA" and len(f) >= 10 and f[6] not in ("", "0"):
+                fix = fixes.setdefault(f[1], {})
+                fix.setdefault("lat", _nmea_angle(f[2], f[3], 2))
+                fix.setdefault("lon", _nmea_angle(f[4], f[5], 3))
+                fix["alt"] = float(f[9]) if f[9] else np.nan
+            else:
+                continue
+            _nmea_time(f[1])
+        except (ValueError, IndexError):
+            raise GpsFormatError(f"NMEA sentence with a malformed field: {line.strip()}") from None
+    if not fixes:
+        raise GpsFormatError("NMEA has no valid RMC or GGA fixes")
+    t, rollover, previous = [], 0.0, None
+    for hms in fixes:
+        c = _nmea_time(hms)
+        s = c.hour * 3600 + c.minute * 60 + c.second + c.microsecond * 1e-6 + rollover
+        if previous is not None and s < previous - 43200:
+            rollover += 86400.0
+            s += 86400.0
+        t.append(s)
+        previous = s
+    col = {k: [fx.get(k, np.nan) for fx in fixes.values()] for k in ("lat", "lon", "alt")}
+    motion = {k: [fx.get(k, np.nan) for fx in fixes.values()] for k in ("speed", "course")}
+    t = np.array(t) - t[0]
+    return _track(t, col["lat"], col["lon"], col["alt"], motion["speed"], motion["course"])
+
+
+def _seconds(stamps: list) -> np.ndarray:
+    """ISO 8601 strings or numbers (seconds) as seconds from the first."""
+    try:
+        if all(isinstance(s, (int, float)) for s in stamps):
+            t = np.array(stamps, dtype=float)
+        else:
+            parsed = [datetime.fromisoformat(str(s).replace("Z", "+00:00")) for s in stamps]
+            t = np.array([(p - parsed[0]).total_seconds() for p in parsed])
+    except (TypeError, ValueError):
+        raise GpsFormatError("GeoJSON times must be ISO 8601 strings or seconds") from None
+    return t - t[0]
+
+
+def parse_geojson(text: str) -> GpsTrack:
+    """A LineString (or a Feature or FeatureCollection holding one) whose properties carry one
+    time per vertex (``coordTimes`` or ``times``), or Point features each with a ``time``
+    (and optionally ``speed`` m/s and ``course``). Coordinates are [lon, lat(, alt)]."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise GpsFormatError(f"GeoJSON is not valid JSON: {err}") from None
+    features = doc.get("features", [doc]) if isinstance(doc, dict) else []
+    features = [
+        ft if ft.get("type") == "Feature" else {"geometry": ft, "properties": {}}
+        for ft in features
+        if isinstance(ft, dict)
+    ]
+    coords, stamps, speed, course = [], [], [], []
+    for ft in features:
+        geom, props = ft.get("geometry") or {}, ft.get("properties") or {}
+        if geom.get("type") == "LineString":
+            times = props.get("coordTimes", props.get("times"))
+            if not isinstance(times, list) or len(times) != len(geom.get("coordinates", [])):
+                raise GpsFormatError(
+                    "a GeoJSON LineString needs properties.coordTimes (or times), one time "
+                    "per vertex"
+                )
+            coords += geom["coordinates"]
+            stamps += times
+            speed += [np.nan] * len(times)
+            course += [np.nan] * len(times)
+        elif geom.get("type") == "Point":
+            if "time" not in props:
+                raise GpsFormatError("every GeoJSON Point needs properties.time")
+            coords.append(geom.get("coordinates"))
+            stamps.append(props["time"])
+            speed.append(props.get("speed", np.nan))
+            course.append(props.get("course", props.get("heading", np.nan)))
+    if not coords:
+        raise GpsFormatError("GeoJSON holds no LineString or Point with times")
+    try:
+        xyz = [(float(c[0]), float(c[1]), float(c[2]) if len(c) > 2 else np.nan) for c in coords]
+        speed, course = [float(v) for v in speed], [float(v) for v in course]
+    except (TypeError, ValueError, IndexError):
+        raise GpsFormatError(
+            "GeoJSON coordinates must be [lon, lat] or [lon, lat, alt] numbers"
+        ) from None
+    lon, lat, alt = zip(*xyz)
+    return _track(_seconds(stamps), lat, lon, alt, speed, course)
+
+
+def parse_track(text: str) -> GpsTrack:
+    """Any of the four formats, told apart by how the text starts."""
+    head = text.lstrip()
+    if head.startswith("<"):
+        return parse_gpx(text)
+    if head.startswith("{") or head.startswith("["):
+        return parse_geojson(text)
+    if head.startswith("$"):
+        return parse_nmea(text)
+    return parse_csv(text)
+
+
+def read_track(path: Path) -> GpsTrack:
+    try:
+        text = Path(path).read_text()
+    except UnicodeDecodeError:
+        raise GpsFormatError(f"{path} is not a text file") from None
+    return parse_track(text)

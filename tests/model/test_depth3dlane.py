@@ -36,6 +36,10 @@ def test_the_paper_config_is_about_the_papers_size():
 
 @pytest.mark.parametrize("name", ["tiny", "tiny_no_bev"])
 def test_every_parameter_gets_a_gradient(name):
+    # Seeded: an L1 term's gradient on a bias is (cells above - cells below) / cells, which
+    # an unlucky start can balance exactly on this left-right symmetric scene (it did once,
+    # for the offset head's bias).
+    torch.manual_seed(1)
     net = Depth3DLane(lane_net_config(name))
     inputs, targets = batch(net.config)
     out = net(*inputs)

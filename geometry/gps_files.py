@@ -9,7 +9,7 @@ import csv
 import io
 import json
 import xml.etree.ElementTree as ET
-from datetime import datetime, time
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -103,10 +103,14 @@ def _nmea_angle(value: str, hemisphere: str, degree_digits: int) -> float:
     return -deg if hemisphere in ("S", "W") else deg
 
 
-def _nmea_time(value: str) -> time:
-    whole, _, frac = value.partition(".")
-    micro = round(float("0." + frac) * 1e6) if frac else 0
-    return time(int(whole[:2]), int(whole[2:4]), int(whole[4:6]), min(micro, 999999))
+def _nmea_seconds(value: str) -> float:
+    """Seconds of the day of an ``hhmmss[.ss]`` field."""
+    if len(value) < 6 or not value[:6].isdigit():
+        raise ValueError(f"not a time of day: {value!r}")
+    h, m, sec = int(value[:2]), int(value[2:4]), float(value[4:])
+    if h > 23 or m > 59 or sec >= 61:
+        raise ValueError(f"not a time of day: {value!r}")
+    return h * 3600 + m * 60 + sec
 
 
 def parse_nmea(text: str) -> GpsTrack:
@@ -134,15 +138,14 @@ def parse_nmea(text: str) -> GpsTrack:
                 fix["alt"] = float(f[9]) if f[9] else np.nan
             else:
                 continue
-            _nmea_time(f[1])
+            fix["clock"] = _nmea_seconds(f[1])
         except (ValueError, IndexError):
             raise GpsFormatError(f"NMEA sentence with a malformed field: {line.strip()}") from None
     if not fixes:
         raise GpsFormatError("NMEA has no valid RMC or GGA fixes")
     t, rollover, previous = [], 0.0, None
-    for hms in fixes:
-        c = _nmea_time(hms)
-        s = c.hour * 3600 + c.minute * 60 + c.second + c.microsecond * 1e-6 + rollover
+    for fix in fixes.values():
+        s = fix["clock"] + rollover
         if previous is not None and s < previous - 43200:
             rollover += 86400.0
             s += 86400.0

@@ -67,16 +67,17 @@ def align_to_gps(
     if np.ptp(a[:, :2], axis=0).max() < 1.0:
         raise ValueError("the vehicle moved less than a metre: its heading cannot be fitted")
     rng = np.random.default_rng(seed)
-    best = np.ones(len(a), dtype=bool)
-    best_count = -1
+    best = np.zeros(len(a), dtype=bool)
     for _ in range(RANSAC_TRIALS):
         i, j = rng.choice(len(a), 2, replace=False)
         if np.linalg.norm(a[i, :2] - a[j, :2]) < 1.0:
             continue
         s, R, t = _similarity_2d(a[[i, j], :2], b[[i, j], :2], np.ones(2), with_scale)
-        r = np.linalg.norm(s * a[:, :2] @ R.T + t - b[:, :2], axis=1)
-        if (r < INLIER_M).sum() > best_count:
-            best, best_count = r < INLIER_M, int((r < INLIER_M).sum())
+        inliers = np.linalg.norm(s * a[:, :2] @ R.T + t - b[:, :2], axis=1) < INLIER_M
+        if inliers.sum() > best.sum():
+            best = inliers
+    if not best.any():  # no pair far enough apart was drawn: start from every fix
+        best[:] = True
     w = best.astype(float)
     for _ in range(10):
         s, R, t = _similarity_2d(a[:, :2], b[:, :2], w + 1e-12, with_scale)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from geometry.camera import project_with, projection_image_from_ego
 from model.lane_targets import LaneTargets
 
 REACH = 4.0  # cells either side of a lane where the distance is taught
@@ -24,14 +25,12 @@ def lane_crossings(
 ) -> list[np.ndarray]:
     """Per lane, the ``(k, 2)`` map positions (column, row; cell centres at +0.5) of its
     visible samples in front of the camera."""
+    P = projection_image_from_ego(K, T_cam_from_ego)
     out = []
     for x, z, v in zip(targets.x.cpu().numpy(), targets.z.cpu().numpy(), targets.vis.cpu().numpy()):
         on = v > 0
-        pts = np.stack([x[on], y[on], z[on], np.ones(on.sum())])
-        cam = (T_cam_from_ego @ pts)[:3]
-        cam = cam[:, cam[2] > 0.5]
-        uv = (K @ cam)[:2] / (K @ cam)[2]
-        out.append((uv / stride).T)
+        uv, depth = project_with(P, np.stack([x[on], y[on], z[on]], 1))
+        out.append(uv[depth > 0.5] / stride)
     return out
 
 

@@ -33,7 +33,19 @@ class StoredBlob:
     sha256: str
 
 
+class BlobWriter(Protocol):
+    """One blob being written: ``write`` chunks, then ``commit`` (or ``abort``)."""
+
+    def write(self, chunk: bytes) -> None: ...
+
+    def commit(self) -> StoredBlob: ...
+
+    def abort(self) -> None: ...
+
+
 class BlobStore(Protocol):
+    def writer(self, max_bytes: int | None = None) -> BlobWriter: ...
+
     def put(self, chunks: Iterable[bytes], max_bytes: int | None = None) -> StoredBlob: ...
 
     def local_path(self, key: str) -> Path: ...
@@ -43,6 +55,43 @@ class BlobStore(Protocol):
     def delete(self, key: str) -> None: ...
 
 
+class LocalBlobWriter:
+    """Streams into ``root/tmp`` while hashing and counting; ``commit`` moves the file to its
+    content address, ``abort`` (or passing the limit) removes it."""
+
+    def __init__(self, store: LocalBlobStore, max_bytes: int | None):
+        self.store, self.max_bytes = store, max_bytes
+        self.tmp = store.root / "tmp" / f"{uuid.uuid4().hex}.part"
+        self.out = self.tmp.open("wb")
+        self.digest, self.size = hashlib.sha256(), 0
+
+    def write(self, chunk: bytes) -> None:
+        self.size += len(chunk)
+        if self.max_bytes is not None and self.size > self.max_bytes:
+            self.abort()
+            raise BlobTooLargeError(self.max_bytes)
+        self.digest.update(chunk)
+        self.out.write(chunk)
+
+    def commit(self) -> StoredBlob:
+        try:
+            self.out.flush()
+            os.fsync(self.out.fileno())
+            self.out.close()
+            hexdigest = self.digest.hexdigest()
+            key = f"sha256/{hexdigest}"
+            final = self.store.local_path(key)
+            final.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(self.tmp, final)  # atomic; the same content lands on the same name
+            return StoredBlob(key, self.size, hexdigest)
+        finally:
+            self.abort()
+
+    def abort(self) -> None:
+        self.out.close()
+        self.tmp.unlink(missing_ok=True)
+
+
 class LocalBlobStore:
     """Blobs as files under ``root``: ``sha256/ab/<digest>``, written through ``root/tmp``."""
 
@@ -50,27 +99,18 @@ class LocalBlobStore:
         self.root = Path(root)
         (self.root / "tmp").mkdir(parents=True, exist_ok=True)
 
+    def writer(self, max_bytes: int | None = None) -> LocalBlobWriter:
+        return LocalBlobWriter(self, max_bytes)
+
     def put(self, chunks: Iterable[bytes], max_bytes: int | None = None) -> StoredBlob:
-        tmp = self.root / "tmp" / f"{uuid.uuid4().hex}.part"
-        digest, size = hashlib.sha256(), 0
+        w = self.writer(max_bytes)
         try:
-            with tmp.open("wb") as out:
-                for chunk in chunks:
-                    size += len(chunk)
-                    if max_bytes is not None and size > max_bytes:
-                        raise BlobTooLargeError(max_bytes)
-                    digest.update(chunk)
-                    out.write(chunk)
-                out.flush()
-                os.fsync(out.fileno())
-            hexdigest = digest.hexdigest()
-            key = f"sha256/{hexdigest}"
-            final = self.local_path(key)
-            final.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(tmp, final)  # atomic; the same content lands on the same name
-            return StoredBlob(key, size, hexdigest)
-        finally:
-            tmp.unlink(missing_ok=True)
+            for chunk in chunks:
+                w.write(chunk)
+        except BaseException:
+            w.abort()
+            raise
+        return w.commit()
 
     def local_path(self, key: str) -> Path:
         kind, _, digest = key.partition("/")

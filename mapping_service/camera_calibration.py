@@ -7,6 +7,7 @@ through ``model.inference`` and the GPS course give each turning pair's focal le
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,7 @@ def calibrate_frames(
     estimator: CameraEstimator,
     rz_min: float = 0.03,
     track: GpsTrack | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[SegmentCalibration, CalibrationDiagnostics]:
     """``frames (N, H, W, 3) uint8``; ``track``, the segment's GPS, if any. Its distances
     correct the depth scale used for the camera height, and its turns (from the course, where
@@ -85,7 +87,7 @@ def calibrate_frames(
     the networks' own yaw, on a camera whose focal length they have not learnt, is off by as
     much as the focal length (measured: half the true turn for a 1.08 W focal length), since
     only their product moves the image. Without courses the pose net's yaw and the intrinsics
-    head's focal length are all there is."""
+    head's focal length are all there is. ``progress(done, total)`` follows the pairs."""
     n, h, w = frames.shape[:3]
     k = pair_offset(fps)
     if n <= k:
@@ -97,6 +99,8 @@ def calibrate_frames(
     for start in range(0, len(targets), BATCH):
         idx = targets[start : start + BATCH]
         motions += estimator.motions([frames[i] for i in idx], [frames[i + k] for i in idx])
+        if progress is not None:
+            progress(len(motions), len(targets))
     net_rz = np.array([m.yaw for m in motions])
     rz = np.where(np.isfinite(gps_turn), gps_turn, net_rz)
     f_head = np.array([m.K[0, 0] for m in motions])

@@ -186,6 +186,7 @@ def _detect(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from mapping_service.service_cli import add_service_commands
     from sim.presets import PRESETS
 
     parser = argparse.ArgumentParser(prog="lanemap", description=__doc__)
@@ -267,6 +268,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--list", required=True, help="the images to score, one path a line")
     ev.add_argument("--json", action="store_true", help="print one JSON object (fractions, m)")
     ev.set_defaults(func=_eval)
+    add_service_commands(sub)
     return parser
 
 

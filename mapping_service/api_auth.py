@@ -1,0 +1,32 @@
+"""Who is calling: an API key in ``Authorization: Bearer <key>`` or ``X-API-Key``."""
+
+from __future__ import annotations
+
+from fastapi import Request
+
+from mapping_service.api_errors import ApiError
+from mapping_service.api_keys import contributor_for_key
+from mapping_service.db_models import Contributor
+
+CHALLENGE = {"WWW-Authenticate": 'Bearer realm="lanemap"'}
+
+
+def presented_key(request: Request) -> str | None:
+    auth = request.headers.get("authorization", "")
+    scheme, _, value = auth.partition(" ")
+    if scheme.lower() == "bearer" and value.strip():
+        return value.strip()
+    return request.headers.get("x-api-key") or None
+
+
+def require_contributor(request: Request, session) -> Contributor:
+    key = presented_key(request)
+    if key is None:
+        raise ApiError(
+            401, "an API key is needed: send 'Authorization: Bearer <key>' or 'X-API-Key: "
+            "<key>' (an operator makes one with 'lanemap keys create NAME')", headers=CHALLENGE
+        )  # fmt: skip
+    contributor = contributor_for_key(session, key)
+    if contributor is None:
+        raise ApiError(401, "the API key is unknown or revoked", headers=CHALLENGE)
+    return contributor

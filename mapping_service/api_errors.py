@@ -1,0 +1,64 @@
+"""Every error the API gives is JSON ``{"error", "field", "message"}`` with a 4xx status that
+says what to fix; a fault of the service itself is a 500 with no traceback in the body."""
+
+from __future__ import annotations
+
+import logging
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from mapping_service.blob_store import BlobTooLargeError
+from mapping_service.segment_service import IdempotencyConflictError
+from mapping_service.upload_checks import UploadRejectedError
+
+log = logging.getLogger(__name__)
+NAMES = {400: "bad_request", 401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
+         409: "not_ready", 413: "too_large", 422: "invalid", 503: "unavailable"}  # fmt: skip
+
+
+class ApiError(Exception):
+    def __init__(self, status: int, message: str, field: str | None = None, headers=None, **extra):
+        super().__init__(message)
+        self.status, self.message, self.field, self.headers = status, message, field, headers
+        self.extra = extra
+
+
+def error_response(status: int, message: str, field: str | None = None, headers=None, **extra):
+    body = {"error": NAMES.get(status, "error"), "field": field, "message": message, **extra}
+    return JSONResponse(body, status_code=status, headers=headers)
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(ApiError)
+    async def api_error(_: Request, exc: ApiError):
+        return error_response(exc.status, exc.message, exc.field, exc.headers, **exc.extra)
+
+    @app.exception_handler(UploadRejectedError)
+    async def rejected(_: Request, exc: UploadRejectedError):
+        return error_response(422, str(exc), exc.field)
+
+    @app.exception_handler(BlobTooLargeError)
+    async def too_large(_: Request, exc: BlobTooLargeError):
+        return error_response(413, str(exc))
+
+    @app.exception_handler(IdempotencyConflictError)
+    async def conflict(_: Request, exc: IdempotencyConflictError):
+        return error_response(422, str(exc), "Idempotency-Key")
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(_: Request, exc: RequestValidationError):
+        first = exc.errors()[0] if exc.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ())[1:]) or None
+        return error_response(422, f"{where or 'request'}: {first.get('msg', 'invalid')}", where)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(_: Request, exc: StarletteHTTPException):
+        return error_response(exc.status_code, str(exc.detail))
+
+    @app.exception_handler(Exception)
+    async def fault(request: Request, exc: Exception):
+        log.exception("unhandled error on %s %s", request.method, request.url.path)
+        return error_response(500, "the service failed on this request; it has been logged")

@@ -1,0 +1,69 @@
+"""The FastAPI application: its state (settings, database, blob store, queue), its error
+handlers and its routers. ``create_app()`` with no argument serves the configured service."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, FastAPI, Request
+from sqlalchemy.orm import Session, sessionmaker
+
+from mapping_service.api_errors import install_error_handlers
+from mapping_service.blob_store import LocalBlobStore
+from mapping_service.database import engine_for, session_factory
+from mapping_service.settings import Settings, get_settings
+from mapping_service.worker_context import CeleryDispatcher, Dispatcher
+
+DESCRIPTION = """LaneMap turns dashcam video plus GPS from uncalibrated cameras into a lane-level
+map. Contributors upload segments with an API key; anyone (or, if so configured, any key holder)
+reads the fused map by bounding box as GeoJSON."""
+
+
+@dataclass
+class ServiceState:
+    settings: Settings
+    sessions: sessionmaker[Session]
+    store: LocalBlobStore
+    dispatcher: Dispatcher
+
+
+def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None = None) -> FastAPI:
+    from mapping_service.routes_health import router as health
+    from mapping_service.routes_map import router as map_router
+    from mapping_service.routes_segments import router as segments
+
+    settings = settings or get_settings()
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    if dispatcher is None:
+        from mapping_service.celery_app import make_celery
+
+        dispatcher = CeleryDispatcher(make_celery(settings))
+    engine = engine_for(settings.resolved_database_url)
+    app = FastAPI(title="LaneMap", version="0.1.0", description=DESCRIPTION)
+    app.state.lanemap = ServiceState(
+        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher
+    )
+    install_error_handlers(app)
+    for router in (segments, map_router, health):
+        app.include_router(router)
+    return app
+
+
+def state(request: Request) -> ServiceState:
+    return request.app.state.lanemap
+
+
+def db_session(request: Request) -> Iterator[Session]:
+    """A session per request, committed when the route returns (rolled back if it raises)."""
+    with state(request).sessions() as session:
+        try:
+            yield session
+            session.commit()
+        except BaseException:
+            session.rollback()
+            raise
+
+
+SessionDep = Annotated[Session, Depends(db_session)]

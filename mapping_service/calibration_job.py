@@ -1,0 +1,73 @@
+"""The calibration stage of a segment: its video and GPS through ``calibrate_frames``, the
+result stored, the lane stage enqueued. Idempotent: a segment already past this stage for
+the current pipeline version only has its next stage enqueued again."""
+
+from __future__ import annotations
+
+from geometry.gps_files import read_track
+from mapping_service import segment_repository as repo
+from mapping_service.camera_calibration import calibrate_frames
+from mapping_service.database import unit_of_work
+from mapping_service.segment_service import FINAL, Status
+from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.worker_context import WorkerContext
+
+LANES_TASK = "lanes.detect_segment"
+
+
+class SegmentFailedError(Exception):
+    """The segment cannot be processed (bad data, not a passing fault): no retry."""
+
+
+def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
+    """Calibrates the segment; returns the status it ends in."""
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id)
+        if seg is None:
+            return "missing"
+        cal = repo.calibration(s, segment_id)
+        done = cal is not None and cal.pipeline_version == PIPELINE_VERSION
+        if seg.status in FINAL or (done and seg.status != Status.CALIBRATING):
+            status = seg.status
+        else:
+            status = None
+            repo.set_status(s, segment_id, Status.CALIBRATING, 0, max(seg.frames, 1))
+            repo.count_attempt(s, segment_id)
+        video_key, gps_key = seg.video_key, seg.gps_key
+        contributor_id, device_id = seg.contributor_id, seg.device_id
+    if status is not None:
+        if status in (Status.CALIBRATED, Status.DETECTING):
+            ctx.dispatcher.send(LANES_TASK, segment_id)
+        return status
+
+    from model.inference import read_frames
+
+    frames, fps = read_frames(ctx.store.local_path(video_key))
+    track = read_track(ctx.store.local_path(gps_key))
+    result, _ = calibrate_frames(
+        frames,
+        fps,
+        ctx.estimator(),
+        rz_min=ctx.settings.r_z_min,
+        track=track,
+        progress=lambda d, t: ctx.progress(segment_id, d, t),
+    )
+    data = {**result.to_json(), "camera_source": "segment"}
+    with unit_of_work(ctx.sessions) as s:
+        if data["fx"] is None and device_id:
+            # Too little turning to fit a focal length: the same camera's newest fit stands in.
+            other = repo.device_calibration(s, contributor_id, device_id)
+            if other is not None:
+                data = {**other.result, "camera_source": "device", "frames_total": len(frames)}
+        repo.save_calibration(s, segment_id, PIPELINE_VERSION, data)
+        status = Status.CALIBRATED if data["fx"] is not None else Status.INSUFFICIENT_ROTATION
+        error = None
+        if status == Status.INSUFFICIENT_ROTATION:
+            error = (
+                f"no pair of frames turned by r_z_min = {ctx.settings.r_z_min} rad or more "
+                f"(the largest turn was {data['max_abs_rz']:.4f} rad): drive a curve"
+            )
+        repo.set_status(s, segment_id, status, len(frames), len(frames), error)
+    if status == Status.CALIBRATED:
+        ctx.dispatcher.send(LANES_TASK, segment_id)
+    return status

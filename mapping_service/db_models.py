@@ -1,0 +1,132 @@
+"""The database tables (SQLAlchemy 2.0 ORM). Geometry is kept portable: each line is GeoJSON
+coordinate text plus its bounding box; the spatial index is the back end's own (an R*Tree
+table on SQLite, a PostGIS geometry with a GiST index on PostgreSQL), kept in step by
+triggers that the migration creates, so the ORM writes the same rows on both."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+class Contributor(Base):
+    """Someone who uploads, identified by an API key stored as its SHA-256 only."""
+
+    __tablename__ = "contributors"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    key_prefix: Mapped[str] = mapped_column(String(16), unique=True)
+    key_sha256: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+
+
+class Segment(Base):
+    __tablename__ = "segments"
+    __table_args__ = (
+        UniqueConstraint("contributor_id", "content_sha256", name="uq_segment_content"),
+        UniqueConstraint("contributor_id", "idempotency_key", name="uq_segment_idempotency"),
+        Index("ix_segments_status_updated", "status", "updated_at"),
+    )
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
+    device_id: Mapped[str | None] = mapped_column(String(200))
+    recorded_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    idempotency_key: Mapped[str | None] = mapped_column(String(200))
+    content_sha256: Mapped[str] = mapped_column(String(64))
+    video_key: Mapped[str] = mapped_column(String(100))
+    video_bytes: Mapped[int] = mapped_column(BigInteger)
+    gps_key: Mapped[str] = mapped_column(String(100))
+    gps_suffix: Mapped[str] = mapped_column(String(16))
+    frames: Mapped[int] = mapped_column(Integer)
+    fps: Mapped[float] = mapped_column(Float)
+    width: Mapped[int] = mapped_column(Integer)
+    height: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(32))
+    stage_done: Mapped[int] = mapped_column(Integer, default=0)
+    stage_total: Mapped[int] = mapped_column(Integer, default=0)
+    error: Mapped[str | None] = mapped_column(Text)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    pipeline_version: Mapped[str] = mapped_column(String(16))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class Calibration(Base):
+    """The fitted camera of a segment (``calibration.SegmentCalibration.to_json()``)."""
+
+    __tablename__ = "calibrations"
+    segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), primary_key=True)
+    pipeline_version: Mapped[str] = mapped_column(String(16))
+    verdict: Mapped[str] = mapped_column(String(32))
+    result: Mapped[dict] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class LaneObservation(Base):
+    """One lane seen in one frame of one segment, in WGS84 with ellipsoidal height."""
+
+    __tablename__ = "lane_observations"
+    __table_args__ = (
+        UniqueConstraint(
+            "segment_id", "pipeline_version", "frame_index", "lane_index", name="uq_observation"
+        ),
+    )
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), index=True)
+    pipeline_version: Mapped[str] = mapped_column(String(16))
+    frame_index: Mapped[int] = mapped_column(Integer)
+    lane_index: Mapped[int] = mapped_column(Integer)
+    contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
+    device_id: Mapped[str | None] = mapped_column(String(200))
+    observed_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    t_s: Mapped[float] = mapped_column(Float)  # seconds from the segment's first frame
+    category: Mapped[int] = mapped_column(Integer)
+    confidence: Mapped[float] = mapped_column(Float)
+    coordinates: Mapped[str] = mapped_column(Text)  # GeoJSON [[lon, lat, h], ...]
+    min_lon: Mapped[float] = mapped_column(Float)
+    min_lat: Mapped[float] = mapped_column(Float)
+    max_lon: Mapped[float] = mapped_column(Float)
+    max_lat: Mapped[float] = mapped_column(Float)
+
+
+class MapLane(Base):
+    """A lane of the published map."""
+
+    __tablename__ = "map_lanes"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    category: Mapped[int] = mapped_column(Integer, index=True)
+    n_observations: Mapped[int] = mapped_column(Integer)
+    n_contributors: Mapped[int] = mapped_column(Integer)
+    confidence: Mapped[float] = mapped_column(Float)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    #: The observation a lane was published from, while the map is observations one to one.
+    source_observation_id: Mapped[int | None] = mapped_column(
+        ForeignKey("lane_observations.id", ondelete="CASCADE"), unique=True
+    )
+    coordinates: Mapped[str] = mapped_column(Text)
+    min_lon: Mapped[float] = mapped_column(Float)
+    min_lat: Mapped[float] = mapped_column(Float)
+    max_lon: Mapped[float] = mapped_column(Float)
+    max_lat: Mapped[float] = mapped_column(Float)

@@ -1,0 +1,114 @@
+"""The lane stage of a segment: frames decoded at the configured rate, lanes detected with
+the segment's fitted camera, the pose network's motions chained into a trajectory that is
+laid over the GPS, and each frame's lanes written as observations in WGS84. A rerun replaces
+the segment's observations, so a worker killed half way leaves no duplicates."""
+
+from __future__ import annotations
+
+import json
+from datetime import timedelta
+
+import numpy as np
+
+from geometry.ego_trajectory import chain_motions, geodetic_lane, place_on_gps
+from geometry.frame_pairs import pair_offset
+from geometry.gps_files import read_track
+from geometry.transforms import se3, se3_inverse, so3_exp
+from mapping_service import segment_repository as repo
+from mapping_service.calibration_job import SegmentFailedError
+from mapping_service.database import unit_of_work
+from mapping_service.db_models import LaneObservation
+from mapping_service.detect_command import CameraFileError, camera_from_json
+from mapping_service.segment_service import FINAL, Status
+from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.worker_context import WorkerContext
+
+MAP_TASK = "map.fuse_area"
+BATCH = 16
+
+
+def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, chain: np.ndarray, fx: float):
+    """``T_next_from_cam`` between consecutive chain frames, from the pose network. Its
+    rotations are rescaled by its own focal length over the fitted one: on a camera it has not
+    learnt, the image moves by about focal x angle, so it reads angles that much off (see
+    ``calibrate_frames``)."""
+    motions = []
+    for s in range(0, len(chain) - 1, BATCH):
+        a, b = chain[s : s + BATCH + 1][:-1], chain[s + 1 : s + BATCH + 1]
+        motions += ctx.estimator().motions([frames[i] for i in a], [frames[i] for i in b])
+    out = []
+    for m in motions:
+        R = so3_exp(m.axis_angle * (m.K[0, 0] / fx))
+        out.append(se3(R, m.T_source_from_target[:3, 3]))
+    return np.stack(out)
+
+
+def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id)
+        if seg is None:
+            return "missing"
+        if seg.status in FINAL:
+            return seg.status
+        cal = repo.calibration(s, segment_id)
+        if cal is None:
+            raise SegmentFailedError("the segment has no calibration")
+        repo.set_status(s, segment_id, Status.DETECTING, 0, seg.frames)
+        repo.count_attempt(s, segment_id)
+        result, video_key, gps_key = dict(cal.result), seg.video_key, seg.gps_key
+        owner = (seg.contributor_id, seg.device_id, seg.recorded_at)
+    try:
+        camera = camera_from_json(result, "the segment's calibration")
+    except CameraFileError as err:
+        raise SegmentFailedError(str(err)) from None
+
+    from model.inference import read_frames
+
+    frames, fps = read_frames(ctx.store.local_path(video_key))
+    track = read_track(ctx.store.local_path(gps_key))
+    k = pair_offset(fps)
+    chain = np.arange(0, len(frames), k)
+    step = max(1, round(fps / ctx.settings.lane_fps / k))  # chain frames per detected frame
+    T_ego_from_cam = se3_inverse(camera.T_cam_from_ego)
+    motions = chain_frame_motions(ctx, frames, chain, camera.K[0, 0])
+    T_odom_from_ego = chain_motions(motions, T_ego_from_cam)
+    try:
+        world = place_on_gps(chain / fps, T_odom_from_ego, track)
+    except ValueError as err:
+        raise SegmentFailedError(
+            f"the trajectory cannot be placed on the GPS track: {err}"
+        ) from None
+    rows, detected = [], range(0, len(chain), step)
+    for c in detected:
+        lanes = ctx.detector().detect(frames[chain[c]], camera.K, camera.T_cam_from_ego)
+        for j, lane in enumerate(ln for ln in lanes if len(ln.points) >= 2):
+            rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
+        ctx.progress(segment_id, chain[c] + 1, len(frames))
+    with unit_of_work(ctx.sessions) as s:
+        repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows)
+        repo.set_status(s, segment_id, Status.DETECTING, len(frames), len(frames))
+    ctx.dispatcher.send(MAP_TASK, segment_id)
+    return Status.DETECTING
+
+
+def observation(segment_id, owner, frame, index, fps, lane, world, pose) -> LaneObservation:
+    contributor_id, device_id, recorded_at = owner
+    lon_lat_h = geodetic_lane(world, pose, lane.points)
+    coords = [[round(x, 7), round(y, 7), round(h, 3)] for x, y, h in lon_lat_h.tolist()]
+    return LaneObservation(
+        segment_id=segment_id,
+        pipeline_version=PIPELINE_VERSION,
+        frame_index=frame,
+        lane_index=index,
+        contributor_id=contributor_id,
+        device_id=device_id,
+        observed_at=None if recorded_at is None else recorded_at + timedelta(seconds=frame / fps),
+        t_s=frame / fps,
+        category=int(lane.category),
+        confidence=float(lane.score),
+        coordinates=json.dumps(coords, separators=(",", ":")),
+        min_lon=float(lon_lat_h[:, 0].min()),
+        min_lat=float(lon_lat_h[:, 1].min()),
+        max_lon=float(lon_lat_h[:, 0].max()),
+        max_lat=float(lon_lat_h[:, 1].max()),
+    )

@@ -1,0 +1,137 @@
+"""``/segments``: upload a segment, follow it, read its camera and its lanes. Routes parse and
+serialize; the rules are in ``segment_service``, the queries in ``segment_repository``."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Header, Request
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse, Response
+from sqlalchemy.orm import Session
+
+from mapping_service import segment_repository as repo
+from mapping_service.api_auth import require_contributor
+from mapping_service.api_errors import ApiError
+from mapping_service.app import ServiceState, SessionDep, state
+from mapping_service.blob_store import BlobTooLargeError
+from mapping_service.map_service import collection_json
+from mapping_service.schemas import ErrorBody, Intrinsics, Progress, SegmentAccepted, SegmentStatus
+from mapping_service.segment_service import Accepted, Status, accept_upload, discard_blob
+from mapping_service.upload_stream import ReceivedUpload, receive_upload
+
+router = APIRouter(tags=["segments"])
+ERRORS = {c: {"model": ErrorBody} for c in (400, 401, 404, 409, 413, 422)}
+MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
+NOT_READY = (Status.UPLOADED, Status.CALIBRATING)
+
+
+def _accept(st: ServiceState, request: Request, upload: ReceivedUpload, key: str | None):
+    with st.sessions() as session:
+        contributor = require_contributor(request, session)
+        accepted = accept_upload(session, st.store, contributor, upload, key)
+        session.commit()  # before the job is queued, so the worker finds the row
+    if not accepted.duplicate:
+        st.dispatcher.send("calibration.fit_segment", accepted.segment.id)
+    return accepted
+
+
+def _check_key(st: ServiceState, request: Request) -> None:
+    with st.sessions() as session:
+        require_contributor(request, session)
+
+
+def _discard(st: ServiceState):
+    def discard(blob):
+        with st.sessions() as session:
+            discard_blob(session, st.store, blob)
+
+    return discard
+
+
+@router.post(
+    "/segments", status_code=202, response_model=SegmentAccepted, responses=ERRORS,
+    summary="upload a dashcam video and its GPS track",
+    description="multipart/form-data with the parts `video` (a video file), `gps` (GPX, CSV "
+    "`t,lat,lon[,alt,speed,heading]`, NMEA 0183 RMC/GGA or GeoJSON with times) and optionally "
+    "`device_id` and `recorded_at` (ISO 8601). The same upload twice, or the same "
+    "`Idempotency-Key`, returns the same segment.",
+)  # fmt: skip
+async def upload_segment(
+    request: Request, idempotency_key: str | None = Header(None, alias="Idempotency-Key")
+):
+    st = state(request)
+    await run_in_threadpool(_check_key, st, request)  # refuse before reading the body
+    limits = {"video": st.settings.max_video_bytes, "gps": st.settings.max_gps_bytes}
+    length = request.headers.get("content-length")
+    if length and length.isdigit() and int(length) > sum(limits.values()) + MULTIPART_SLACK:
+        raise BlobTooLargeError(sum(limits.values()))
+    if idempotency_key is not None and not 0 < len(idempotency_key) <= 200:
+        raise ApiError(400, "an Idempotency-Key has 1 to 200 characters", "Idempotency-Key")
+    upload = await receive_upload(
+        request.headers.get("content-type", ""), request.stream(), st.store, limits, _discard(st)
+    )
+    accepted: Accepted = await run_in_threadpool(_accept, st, request, upload, idempotency_key)
+    seg = accepted.segment
+    body = SegmentAccepted(
+        id=seg.id, status=seg.status, status_url=f"/segments/{seg.id}",
+        duplicate=accepted.duplicate,
+    )  # fmt: skip
+    return JSONResponse(body.model_dump(), status_code=202, headers={"Location": body.status_url})
+
+
+def _own_segment(request: Request, session: Session, segment_id: str):
+    contributor = require_contributor(request, session)
+    seg = repo.get(session, segment_id)
+    if seg is None or seg.contributor_id != contributor.id:  # others' segments are not shown
+        raise ApiError(404, f"no segment {segment_id} of yours", "segment_id")
+    return seg
+
+
+@router.get("/segments/{segment_id}", response_model=SegmentStatus, responses=ERRORS)
+def segment_status(segment_id: str, request: Request, session: SessionDep):
+    seg = _own_segment(request, session, segment_id)
+    return SegmentStatus(
+        id=seg.id, status=seg.status, progress=Progress(done=seg.stage_done, total=seg.stage_total),
+        device_id=seg.device_id, recorded_at=seg.recorded_at, frames=seg.frames, fps=seg.fps,
+        width=seg.width, height=seg.height, duration_s=seg.frames / seg.fps,
+        attempts=seg.attempts, error=seg.error, created_at=seg.created_at,
+        updated_at=seg.updated_at,
+    )  # fmt: skip
+
+
+@router.get("/segments/{segment_id}/intrinsics", response_model=Intrinsics, responses=ERRORS)
+def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
+    seg = _own_segment(request, session, segment_id)
+    cal = repo.calibration(session, segment_id)
+    if cal is None:
+        why = f": {seg.error}" if seg.error else ""
+        raise ApiError(
+            409, f"the camera is not calibrated yet (status {seg.status}{why})", "segment_id",
+            status=seg.status,
+        )  # fmt: skip
+    r = cal.result
+    return Intrinsics(
+        segment_id=seg.id, verdict=r["verdict"], camera_source=r.get("camera_source", "segment"),
+        fx=r["fx"], fy=r["fy"], cx=r["cx"], cy=r["cy"], width=r["width"], height=r["height"],
+        K=r["K"], r_z_min=r["rz_min"], frames_used=r["frames_used"],
+        frames_total=r["frames_total"], camera_height_m=r.get("camera_height_m"),
+        pitch_deg=r.get("pitch_deg"), roll_deg=r.get("roll_deg"), yaw_deg=r.get("yaw_deg"),
+    )  # fmt: skip
+
+
+@router.get(
+    "/segments/{segment_id}/lanes", responses=ERRORS,
+    summary="the segment's lane observations in WGS84 (GeoJSON)",
+)  # fmt: skip
+def segment_lanes(segment_id: str, request: Request, session: SessionDep):
+    _own_segment(request, session, segment_id)
+    features = []
+    for o in repo.observations(session, segment_id):
+        props = (
+            f'{{"frame_index":{o.frame_index},"lane_index":{o.lane_index},"t_s":{o.t_s:.3f},'
+            f'"category":{o.category},"confidence":{o.confidence:.4f}}}'
+        )
+        features.append(
+            f'{{"type":"Feature","id":{o.id},"geometry":{{"type":"LineString",'
+            f'"coordinates":{o.coordinates}}},"properties":{props}}}'
+        )
+    return Response(collection_json(features), media_type="application/geo+json")

@@ -1,0 +1,93 @@
+"""What the API answers, as pydantic models (apart from the ORM models)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+
+class ErrorBody(BaseModel):
+    error: str = Field(examples=["bad_request"])
+    field: str | None = Field(None, examples=["gps"])
+    message: str = Field(examples=["gps: the fixes' times are not increasing (row 12)"])
+
+
+class Progress(BaseModel):
+    done: int = Field(examples=[120])
+    total: int = Field(examples=[600])
+
+
+class SegmentAccepted(BaseModel):
+    id: str = Field(examples=["3f2c9a7e5b1d4c8fa0e6d2b7c9f1a3e5"])
+    status: str = Field(examples=["uploaded"])
+    status_url: str = Field(examples=["/segments/3f2c9a7e5b1d4c8fa0e6d2b7c9f1a3e5"])
+    duplicate: bool = Field(False, description="the same upload was accepted before")
+
+
+class SegmentStatus(BaseModel):
+    id: str
+    status: Literal[
+        "uploaded",
+        "calibrating",
+        "calibrated",
+        "detecting",
+        "mapped",
+        "failed",
+        "insufficient_rotation",
+    ]
+    progress: Progress
+    device_id: str | None
+    recorded_at: datetime | None
+    frames: int
+    fps: float
+    width: int
+    height: int
+    duration_s: float
+    attempts: int
+    error: str | None = Field(None, description="why the segment failed")
+    created_at: datetime
+    updated_at: datetime
+
+
+class Intrinsics(BaseModel):
+    segment_id: str
+    verdict: str = Field(examples=["ok"])
+    camera_source: str = Field(
+        "segment", description="'segment', or 'device' when the segment turned too little "
+        "and the same device's newest calibration is used"
+    )  # fmt: skip
+    fx: float | None = Field(examples=[612.4])
+    fy: float | None = Field(examples=[612.4])
+    cx: float
+    cy: float
+    width: int
+    height: int
+    K: list[list[float]] | None
+    r_z_min: float
+    frames_used: int
+    frames_total: int
+    camera_height_m: float | None
+    pitch_deg: float | None
+    roll_deg: float | None
+    yaw_deg: float | None
+
+
+class Feature(BaseModel):
+    type: Literal["Feature"] = "Feature"
+    id: int | str | None = None
+    geometry: dict[str, Any]
+    properties: dict[str, Any]
+
+
+class FeatureCollection(BaseModel):
+    type: Literal["FeatureCollection"] = "FeatureCollection"
+    features: list[Feature]
+    numberReturned: int | None = None  # noqa: N815 (OGC API Features' name)
+    links: list[dict[str, str]] = []
+
+
+class Health(BaseModel):
+    status: str = Field(examples=["ok"])
+    checks: dict[str, str] = Field(default_factory=dict, examples=[{"database": "ok"}])

@@ -1,0 +1,166 @@
+"""Every query on segments, calibrations and lane observations."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from datetime import datetime
+
+from sqlalchemy import delete, func, or_, select, update
+from sqlalchemy.orm import Session
+
+from mapping_service.db_models import Calibration, LaneObservation, MapLane, Segment, utcnow
+
+
+def get(session: Session, segment_id: str) -> Segment | None:
+    return session.get(Segment, segment_id)
+
+
+def get_for_update(session: Session, segment_id: str) -> Segment | None:
+    return session.get(Segment, segment_id, with_for_update=True)
+
+
+def find_by_content(session: Session, contributor_id: int, content_sha256: str) -> Segment | None:
+    return session.scalar(
+        select(Segment).where(
+            Segment.contributor_id == contributor_id, Segment.content_sha256 == content_sha256
+        )
+    )
+
+
+def find_by_idempotency_key(session: Session, contributor_id: int, key: str) -> Segment | None:
+    return session.scalar(
+        select(Segment).where(
+            Segment.contributor_id == contributor_id, Segment.idempotency_key == key
+        )
+    )
+
+
+def blob_in_use(session: Session, key: str) -> bool:
+    n = session.scalar(
+        select(func.count())
+        .select_from(Segment)
+        .where(or_(Segment.video_key == key, Segment.gps_key == key))
+    )
+    return bool(n)
+
+
+def set_status(
+    session: Session,
+    segment_id: str,
+    status: str,
+    done: int = 0,
+    total: int = 0,
+    error: str | None = None,
+) -> None:
+    session.execute(
+        update(Segment)
+        .where(Segment.id == segment_id)
+        .values(status=status, stage_done=done, stage_total=total, error=error, updated_at=utcnow())
+    )
+
+
+def set_progress(session: Session, segment_id: str, done: int, total: int) -> None:
+    session.execute(
+        update(Segment)
+        .where(Segment.id == segment_id)
+        .values(stage_done=done, stage_total=total, updated_at=utcnow())
+    )
+
+
+def count_attempt(session: Session, segment_id: str) -> None:
+    session.execute(
+        update(Segment).where(Segment.id == segment_id).values(attempts=Segment.attempts + 1)
+    )
+
+
+def stuck(session: Session, statuses: Sequence[str], before: datetime) -> list[Segment]:
+    """Segments in one of ``statuses`` whose row has not changed since ``before``."""
+    return list(
+        session.scalars(
+            select(Segment).where(Segment.status.in_(statuses), Segment.updated_at < before)
+        )
+    )
+
+
+def save_calibration(session: Session, segment_id: str, version: str, result: dict) -> None:
+    row = session.get(Calibration, segment_id)
+    if row is None:
+        row = Calibration(segment_id=segment_id)
+        session.add(row)
+    row.pipeline_version, row.verdict, row.result = version, result["verdict"], result
+    row.created_at = utcnow()
+
+
+def calibration(session: Session, segment_id: str) -> Calibration | None:
+    return session.get(Calibration, segment_id)
+
+
+def device_calibration(session: Session, contributor_id: int, device_id: str) -> Calibration | None:
+    """The newest calibration with a focal length of another segment of the same device."""
+    return session.scalar(
+        select(Calibration)
+        .join(Segment, Segment.id == Calibration.segment_id)
+        .where(
+            Segment.contributor_id == contributor_id,
+            Segment.device_id == device_id,
+            Calibration.verdict.in_(("calibrated", "low_confidence")),
+        )
+        .order_by(Calibration.created_at.desc())
+        .limit(1)
+    )
+
+
+def replace_observations(
+    session: Session, segment_id: str, version: str, rows: list[LaneObservation]
+) -> None:
+    """The segment's observations of ``version`` become ``rows``: a rerun replaces, never adds
+    (the map lanes published from the old ones go with them)."""
+    session.execute(
+        delete(LaneObservation).where(
+            LaneObservation.segment_id == segment_id, LaneObservation.pipeline_version == version
+        )
+    )
+    session.add_all(rows)
+
+
+def observations(session: Session, segment_id: str) -> list[LaneObservation]:
+    return list(
+        session.scalars(
+            select(LaneObservation)
+            .where(LaneObservation.segment_id == segment_id)
+            .order_by(LaneObservation.frame_index, LaneObservation.lane_index)
+        )
+    )
+
+
+def publish_one_to_one(session: Session, segment_id: str, version: str) -> int:
+    """Each observation of the segment not yet on the map becomes a map lane; returns how many
+    were added. (Stands in for fusion until fusion lands.)"""
+    published = select(MapLane.source_observation_id).where(
+        MapLane.source_observation_id.is_not(None)
+    )
+    fresh = session.scalars(
+        select(LaneObservation).where(
+            LaneObservation.segment_id == segment_id,
+            LaneObservation.pipeline_version == version,
+            LaneObservation.id.not_in(published),
+        )
+    ).all()
+    now = utcnow()
+    session.add_all(
+        MapLane(
+            category=o.category,
+            n_observations=1,
+            n_contributors=1,
+            confidence=o.confidence,
+            updated_at=now,
+            source_observation_id=o.id,
+            coordinates=o.coordinates,
+            min_lon=o.min_lon,
+            min_lat=o.min_lat,
+            max_lon=o.max_lon,
+            max_lat=o.max_lat,
+        )
+        for o in fresh
+    )
+    return len(fresh)

@@ -1,0 +1,135 @@
+"""The rules of accepting a segment and of reporting on it: one upload is one segment (the
+same bytes or the same ``Idempotency-Key`` give back the same one), nothing is accepted that
+does not decode or whose GPS does not cover it, and a rejected upload leaves no blob and no
+row behind."""
+
+from __future__ import annotations
+
+import hashlib
+import uuid
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from enum import StrEnum
+from pathlib import PurePath
+
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from mapping_service import segment_repository as repo
+from mapping_service.blob_store import BlobStore, StoredBlob
+from mapping_service.db_models import Contributor, Segment
+from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.upload_checks import UploadRejectedError, check_track, probe_video
+from mapping_service.upload_stream import ReceivedUpload
+
+
+class Status(StrEnum):
+    UPLOADED = "uploaded"
+    CALIBRATING = "calibrating"
+    CALIBRATED = "calibrated"
+    DETECTING = "detecting"
+    MAPPED = "mapped"
+    FAILED = "failed"
+    INSUFFICIENT_ROTATION = "insufficient_rotation"
+
+
+FINAL = (Status.MAPPED, Status.FAILED, Status.INSUFFICIENT_ROTATION)
+
+
+class IdempotencyConflictError(ValueError):
+    """The ``Idempotency-Key`` was used before for a different upload."""
+
+
+@dataclass(frozen=True)
+class Accepted:
+    segment: Segment
+    duplicate: bool
+
+
+def discard_blob(session: Session, store: BlobStore, blob: StoredBlob) -> None:
+    """Removes a blob of a refused upload unless a segment already holds the same bytes."""
+    if not repo.blob_in_use(session, blob.key):
+        store.delete(blob.key)
+
+
+def _recorded_at(text: str | None) -> datetime | None:
+    if not text:
+        return None
+    try:
+        when = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise UploadRejectedError(
+            "recorded_at", f"{text!r} is not an ISO 8601 time, e.g. 2026-05-01T08:30:00Z"
+        ) from None
+    return when if when.tzinfo else when.replace(tzinfo=UTC)
+
+
+def accept_upload(
+    session: Session,
+    store: BlobStore,
+    contributor: Contributor,
+    upload: ReceivedUpload,
+    idempotency_key: str | None,
+) -> Accepted:
+    """Checks an upload whose blobs are stored, and records it as a segment (not committed).
+    Raises ``UploadRejectedError`` or ``IdempotencyConflictError`` after discarding the blobs."""
+    try:
+        return _accept(session, store, contributor, upload, idempotency_key)
+    except (UploadRejectedError, IdempotencyConflictError):
+        session.rollback()
+        for blob in upload.blobs.values():
+            discard_blob(session, store, blob)
+        raise
+
+
+def _accept(session, store, contributor, upload, idempotency_key) -> Accepted:
+    for name in ("video", "gps"):
+        if name not in upload.blobs:
+            raise UploadRejectedError(name, "this part of the form is missing")
+    video, gps = upload.blobs["video"], upload.blobs["gps"]
+    content = hashlib.sha256(f"{video.sha256}:{gps.sha256}".encode()).hexdigest()
+    if idempotency_key:
+        earlier = repo.find_by_idempotency_key(session, contributor.id, idempotency_key)
+        if earlier is not None:
+            if earlier.content_sha256 != content:
+                raise IdempotencyConflictError(
+                    "this Idempotency-Key was used for a different upload; use a new key"
+                )
+            return Accepted(earlier, duplicate=True)
+    earlier = repo.find_by_content(session, contributor.id, content)
+    if earlier is not None:
+        return Accepted(earlier, duplicate=True)
+    recorded_at = _recorded_at(upload.fields.get("recorded_at"))
+    info = probe_video(store.local_path(video.key))
+    check_track(store.local_path(gps.key), info)
+    segment = Segment(
+        id=uuid.uuid4().hex,
+        contributor_id=contributor.id,
+        device_id=upload.fields.get("device_id") or None,
+        recorded_at=recorded_at,
+        idempotency_key=idempotency_key or None,
+        content_sha256=content,
+        video_key=video.key,
+        video_bytes=video.size,
+        gps_key=gps.key,
+        gps_suffix=PurePath(upload.filenames.get("gps", "")).suffix.lower()[:16],
+        frames=info.frames,
+        fps=info.fps,
+        width=info.width,
+        height=info.height,
+        status=Status.UPLOADED,
+        stage_done=0,
+        stage_total=0,
+        attempts=0,
+        pipeline_version=PIPELINE_VERSION,
+    )
+    session.add(segment)
+    try:
+        session.flush()
+    except IntegrityError:  # the same upload, accepted by a concurrent request meanwhile
+        session.rollback()
+        earlier = repo.find_by_content(session, contributor.id, content)
+        if earlier is None:
+            raise
+        return Accepted(earlier, duplicate=True)
+    return Accepted(segment, duplicate=False)

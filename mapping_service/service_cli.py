@@ -1,0 +1,113 @@
+"""The service's subcommands: ``serve``, ``worker``, ``migrate``, ``keys create``, ``demo``.
+``--data-dir`` (or ``LANEMAP_DATA_DIR``) says where the embedded default keeps its files."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+def _configure(args: argparse.Namespace):
+    if getattr(args, "data_dir", None):
+        os.environ["LANEMAP_DATA_DIR"] = str(args.data_dir)
+    from mapping_service.settings import get_settings
+
+    get_settings.cache_clear()
+    settings = get_settings()
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    return settings
+
+
+def _period(settings) -> float:
+    return max(1.0, min(300.0, settings.stuck_after_s / 2))
+
+
+def _serve(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.app import create_app
+    from mapping_service.migrations import upgrade
+
+    upgrade(settings.resolved_database_url)
+    app = create_app(settings)
+    if args.no_workers:
+        import uvicorn
+
+        uvicorn.run(app, host=args.host, port=args.port)
+        return 0
+    from mapping_service.celery_app import QUEUES
+    from mapping_service.worker_runner import serve_embedded
+
+    print(f"LaneMap on http://{args.host}:{args.port} (data in {settings.data_dir})", flush=True)
+    serve_embedded(app, args.host, args.port, list(QUEUES), _period(settings))
+    return 0
+
+
+def _worker(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.worker_runner import run_worker
+
+    run_worker([q for q in args.queues.split(",") if q], _period(settings))
+    return 0
+
+
+def _migrate(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.migrations import upgrade
+
+    upgrade(settings.resolved_database_url)
+    print("the database is at the newest revision")
+    return 0
+
+
+def _keys_create(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.api_keys import create_key
+    from mapping_service.database import engine_for, session_factory, unit_of_work
+    from mapping_service.migrations import upgrade
+
+    upgrade(settings.resolved_database_url)
+    with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
+        new = create_key(s, args.name)
+    print(f"API key for contributor {new.contributor_id} ({new.name}); shown this once:")
+    print(new.key)
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from mapping_service.demo import run_demo
+
+    return run_demo(args)
+
+
+def add_service_commands(sub) -> None:
+    data_dir = {"help": "where the embedded default keeps its files (./lanemap-data)"}
+    serve = sub.add_parser("serve", help="run the API (and, embedded, the workers)")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--data-dir", **data_dir)
+    serve.add_argument("--no-workers", action="store_true", help="the API alone")
+    serve.set_defaults(func=_serve)
+
+    worker = sub.add_parser("worker", help="run a worker for some queues")
+    worker.add_argument("--queues", default="calibration,lanes,map")
+    worker.add_argument("--data-dir", **data_dir)
+    worker.set_defaults(func=_worker)
+
+    migrate = sub.add_parser("migrate", help="bring the database to the newest schema")
+    migrate.add_argument("--data-dir", **data_dir)
+    migrate.set_defaults(func=_migrate)
+
+    keys = sub.add_parser("keys", help="contributors' API keys")
+    keys_sub = keys.add_subparsers(dest="keys_command", required=True)
+    create = keys_sub.add_parser("create", help="make a key; it is printed once, on the last line")
+    create.add_argument("name")
+    create.add_argument("--data-dir", **data_dir)
+    create.set_defaults(func=_keys_create)
+
+    demo = sub.add_parser("demo", help="simulate a segment, upload it, show what was found")
+    demo.add_argument("--url", default=None, help="a running service (default: start one)")
+    demo.add_argument("--key", default=None, help="an API key (default: make one)")
+    demo.add_argument("--data-dir", **data_dir)
+    demo.add_argument("--frames", type=int, default=60)
+    demo.add_argument("--port", type=int, default=8765, help="for the embedded service")
+    demo.set_defaults(func=_demo)

@@ -1,0 +1,57 @@
+"""The service's settings: environment variables with the prefix ``LANEMAP_`` (or a ``.env``
+file), with defaults that make ``lanemap serve`` run embedded under ``./lanemap-data``."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+#: Bumped when a change to the workers changes their results: a segment's results are kept
+#: per pipeline version, and a rerun of the same version replaces, never adds.
+PIPELINE_VERSION = "1"
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="LANEMAP_", env_file=".env", extra="ignore")
+
+    data_dir: Path = Field(Path("lanemap-data"), description="blobs, SQLite files, logs")
+    database_url: str | None = Field(None, description="default: SQLite in data_dir")
+    broker_url: str | None = Field(None, description="default: a SQLite file in data_dir")
+    max_video_bytes: int = 2 * 1024**3
+    max_gps_bytes: int = 16 * 1024**2
+    #: Whether GET /map/lanes needs an API key.
+    map_requires_key: bool = False
+    #: The largest area of one /map/lanes box, square degrees (OpenStreetMap's limit).
+    max_bbox_area_deg2: float = 0.25
+    max_page_size: int = 1000
+    #: Frames per second of video the lane worker detects on.
+    lane_fps: float = 2.0
+    depth_checkpoint: Path | None = None
+    lanes_checkpoint: Path | None = None
+    #: ``module:callable`` building the lane detector; the trained network when unset (tests
+    #: that must not depend on it name a fake behind ``model.inference.LaneDetector``).
+    lane_detector_factory: str | None = None
+    r_z_min: float = 0.03
+    task_max_retries: int = 3
+    #: A segment whose status has not moved for this long in a non-final state is re-enqueued.
+    stuck_after_s: float = 900.0
+
+    @property
+    def resolved_database_url(self) -> str:
+        return self.database_url or f"sqlite:///{(self.data_dir / 'lanemap.sqlite').resolve()}"
+
+    @property
+    def resolved_broker_url(self) -> str:
+        return self.broker_url or f"sqla+sqlite:///{(self.data_dir / 'broker.sqlite').resolve()}"
+
+    @property
+    def blob_dir(self) -> Path:
+        return self.data_dir / "blobs"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,94 @@
+"""The Celery tasks. Each runs its stage for one segment and is safe to run twice (the
+segment's row says what is done). A passing fault (a database or file error, a worker
+restart) is retried with exponential backoff; bad data fails the segment with its reason.
+``segments.reconcile`` re-enqueues segments whose status has not moved for too long."""
+
+from __future__ import annotations
+
+import logging
+from datetime import timedelta
+
+from mapping_service import segment_repository as repo
+from mapping_service.calibration_job import SegmentFailedError, run_calibration
+from mapping_service.celery_app import celery_app
+from mapping_service.database import unit_of_work
+from mapping_service.db_models import utcnow
+from mapping_service.lane_job import run_lanes
+from mapping_service.segment_service import Status
+from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.worker_context import WorkerContext, worker_context
+
+log = logging.getLogger(__name__)
+RETRY_BASE_S = 5.0
+#: The task that moves a segment on from each non-final status.
+NEXT_TASK = {
+    Status.UPLOADED: "calibration.fit_segment",
+    Status.CALIBRATING: "calibration.fit_segment",
+    Status.CALIBRATED: "lanes.detect_segment",
+    Status.DETECTING: "lanes.detect_segment",
+}
+
+
+def _fail(ctx: WorkerContext, segment_id: str, reason: str) -> str:
+    log.warning("segment %s failed: %s", segment_id, reason)
+    with unit_of_work(ctx.sessions) as s:
+        repo.set_status(s, segment_id, Status.FAILED, error=reason)
+    return Status.FAILED
+
+
+def _run(task, stage, segment_id: str) -> str:
+    ctx = worker_context()
+    try:
+        return stage(ctx, segment_id)
+    except SegmentFailedError as err:
+        return _fail(ctx, segment_id, str(err))
+    except Exception as err:
+        if task.request.retries < ctx.settings.task_max_retries:
+            log.exception("segment %s: retrying after a fault", segment_id)
+            raise task.retry(exc=err, countdown=RETRY_BASE_S * 2**task.request.retries) from err
+        return _fail(ctx, segment_id, f"{type(err).__name__}: {err}")
+
+
+@celery_app.task(name="calibration.fit_segment", bind=True, max_retries=None)
+def fit_segment(self, segment_id: str) -> str:
+    return _run(self, run_calibration, segment_id)
+
+
+@celery_app.task(name="lanes.detect_segment", bind=True, max_retries=None)
+def detect_segment(self, segment_id: str) -> str:
+    return _run(self, run_lanes, segment_id)
+
+
+def publish(ctx: WorkerContext, segment_id: str) -> str:
+    """Until fusion lands, the segment's observations become map lanes one to one."""
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id)
+        if seg is None:
+            return "missing"
+        if seg.status != Status.DETECTING:
+            return seg.status
+        repo.publish_one_to_one(s, segment_id, PIPELINE_VERSION)
+        repo.set_status(s, segment_id, Status.MAPPED, seg.stage_total, seg.stage_total)
+    return Status.MAPPED
+
+
+@celery_app.task(name="map.fuse_area", bind=True, max_retries=None)
+def fuse_area(self, segment_id: str) -> str:
+    return _run(self, publish, segment_id)
+
+
+def reconcile(ctx: WorkerContext) -> list[str]:
+    """Re-enqueues each segment stuck in a non-final status; returns their ids."""
+    before = utcnow() - timedelta(seconds=ctx.settings.stuck_after_s)
+    with unit_of_work(ctx.sessions) as s:
+        stuck = [(seg.id, seg.status) for seg in repo.stuck(s, list(NEXT_TASK), before)]
+        for seg_id, _ in stuck:
+            repo.set_progress(s, seg_id, 0, 0)  # touches updated_at: once per period
+    for seg_id, status in stuck:
+        ctx.dispatcher.send(NEXT_TASK[Status(status)], seg_id)
+    return [seg_id for seg_id, _ in stuck]
+
+
+@celery_app.task(name="segments.reconcile")
+def reconcile_task() -> list[str]:
+    return reconcile(worker_context())

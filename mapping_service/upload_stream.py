@@ -1,0 +1,131 @@
+"""Reading ``POST /segments``'s multipart body as it arrives: the ``video`` and ``gps`` parts
+stream into the blob store (hashed and counted, under their size limits) and the small text
+fields are collected, so no upload is ever whole in memory or copied through a spool file."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass, field
+
+from python_multipart.exceptions import MultipartParseError
+from python_multipart.multipart import MultipartParser, parse_options_header
+
+from mapping_service.blob_store import BlobStore, BlobWriter, StoredBlob
+from mapping_service.upload_checks import UploadRejectedError
+
+FILE_FIELDS = ("video", "gps")
+TEXT_FIELDS = ("device_id", "recorded_at")
+MAX_TEXT_BYTES = 1024
+
+
+@dataclass
+class ReceivedUpload:
+    blobs: dict[str, StoredBlob] = field(default_factory=dict)
+    filenames: dict[str, str] = field(default_factory=dict)
+    fields: dict[str, str] = field(default_factory=dict)
+
+
+class _Receiver:
+    """The parser's callbacks: one part at a time, routed by its ``Content-Disposition``."""
+
+    def __init__(self, store: BlobStore, limits: dict[str, int]):
+        self.store, self.limits = store, limits
+        self.upload = ReceivedUpload()
+        self.writers: list[BlobWriter] = []
+        self._header_name, self._header_value = b"", b""
+        self._headers: dict[bytes, bytes] = {}
+        self._name: str | None = None
+        self._writer: BlobWriter | None = None
+        self._text: bytearray | None = None
+
+    def callbacks(self) -> dict:
+        return {
+            "on_part_begin": self.part_begin,
+            "on_header_field": lambda d, s, e: self._add("_header_name", d[s:e]),
+            "on_header_value": lambda d, s, e: self._add("_header_value", d[s:e]),
+            "on_header_end": self.header_end,
+            "on_headers_finished": self.headers_finished,
+            "on_part_data": self.part_data,
+            "on_part_end": self.part_end,
+        }
+
+    def _add(self, attr: str, data: bytes) -> None:
+        setattr(self, attr, getattr(self, attr) + data)
+
+    def part_begin(self) -> None:
+        self._headers, self._name, self._writer, self._text = {}, None, None, None
+
+    def header_end(self) -> None:
+        self._headers[self._header_name.strip().lower()] = self._header_value.strip()
+        self._header_name, self._header_value = b"", b""
+
+    def headers_finished(self) -> None:
+        _, params = parse_options_header(self._headers.get(b"content-disposition", b""))
+        name = params.get(b"name", b"").decode("utf-8", "replace")
+        if name in self.upload.blobs or name in self.upload.fields:
+            raise UploadRejectedError(name, "the field is given more than once")
+        self._name = name
+        if name in FILE_FIELDS:
+            filename = params.get(b"filename", b"").decode("utf-8", "replace")
+            self.upload.filenames[name] = filename
+            self._writer = self.store.writer(self.limits[name])
+            self.writers.append(self._writer)
+        elif name in TEXT_FIELDS:
+            self._text = bytearray()
+        else:
+            known = ", ".join(FILE_FIELDS + TEXT_FIELDS)
+            raise UploadRejectedError(name or "form", f"unknown form field; the fields are {known}")
+
+    def part_data(self, data: bytes, start: int, end: int) -> None:
+        if self._writer is not None:
+            self._writer.write(data[start:end])
+        elif self._text is not None:
+            self._text += data[start:end]
+            if len(self._text) > MAX_TEXT_BYTES:
+                raise UploadRejectedError(self._name, f"longer than {MAX_TEXT_BYTES} bytes")
+
+    def part_end(self) -> None:
+        if self._writer is not None:
+            self.upload.blobs[self._name] = self._writer.commit()
+        elif self._text is not None:
+            try:
+                self.upload.fields[self._name] = self._text.decode("utf-8").strip()
+            except UnicodeDecodeError:
+                raise UploadRejectedError(self._name, "not UTF-8 text") from None
+
+
+async def receive_upload(
+    content_type: str,
+    body: AsyncIterator[bytes],
+    store: BlobStore,
+    limits: dict[str, int],
+    discard: Callable[[StoredBlob], None],
+) -> ReceivedUpload:
+    """Parses the body. On any error the blob being written is removed and ``discard`` is
+    given each blob already committed (which another segment may share)."""
+    kind, params = parse_options_header(content_type or "")
+    if kind != b"multipart/form-data" or b"boundary" not in params:
+        raise UploadRejectedError(
+            "body", "send multipart/form-data with the parts video, gps (and optionally "
+            "device_id, recorded_at)"
+        )  # fmt: skip
+    receiver = _Receiver(store, limits)
+    parser = MultipartParser(params[b"boundary"], receiver.callbacks())
+    try:
+        async for chunk in body:
+            parser.write(chunk)
+        parser.finalize()
+    except MultipartParseError as err:
+        _clean(receiver, discard)
+        raise UploadRejectedError("body", f"the multipart body is malformed ({err})") from None
+    except BaseException:
+        _clean(receiver, discard)
+        raise
+    return receiver.upload
+
+
+def _clean(receiver: _Receiver, discard: Callable[[StoredBlob], None]) -> None:
+    for w in receiver.writers:
+        w.abort()
+    for blob in receiver.upload.blobs.values():
+        discard(blob)

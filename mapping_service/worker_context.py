@@ -1,0 +1,86 @@
+"""What a worker process holds for all its tasks: settings, database sessions, the blob
+store, the queue, and the networks, each loaded once on first use."""
+
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Protocol
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from mapping_service import segment_repository as repo
+from mapping_service.blob_store import LocalBlobStore
+from mapping_service.database import engine_for, session_factory, unit_of_work
+from mapping_service.settings import Settings, get_settings
+
+PROGRESS_EVERY_S = 0.5
+
+
+class Dispatcher(Protocol):
+    def send(self, task: str, segment_id: str) -> None: ...
+
+
+class CeleryDispatcher:
+    def __init__(self, app):
+        self.app = app
+
+    def send(self, task: str, segment_id: str) -> None:
+        self.app.send_task(task, args=[segment_id])
+
+
+@dataclass
+class WorkerContext:
+    settings: Settings
+    sessions: sessionmaker[Session]
+    store: LocalBlobStore
+    dispatcher: Dispatcher
+    _models: dict = field(default_factory=dict)
+    _last_progress: dict = field(default_factory=dict)
+
+    def estimator(self):
+        if "estimator" not in self._models:
+            from model.inference import NetworkCameraEstimator
+
+            self._models["estimator"] = NetworkCameraEstimator(self.settings.depth_checkpoint)
+        return self._models["estimator"]
+
+    def detector(self):
+        if "detector" not in self._models:
+            self._models["detector"] = build_detector(self.settings)
+        return self._models["detector"]
+
+    def progress(self, segment_id: str, done: int, total: int) -> None:
+        """Records a stage's progress (at most every ``PROGRESS_EVERY_S``, and at the end)."""
+        now = time.monotonic()
+        if done < total and now - self._last_progress.get(segment_id, 0.0) < PROGRESS_EVERY_S:
+            return
+        self._last_progress[segment_id] = now
+        with unit_of_work(self.sessions) as s:
+            repo.set_progress(s, segment_id, int(done), int(total))
+
+
+def build_detector(settings: Settings):
+    if settings.lane_detector_factory:
+        module, _, name = settings.lane_detector_factory.partition(":")
+        return getattr(importlib.import_module(module), name)()
+    from model.inference import NetworkLaneDetector
+
+    return NetworkLaneDetector(settings.lanes_checkpoint, settings.depth_checkpoint)
+
+
+def make_context(settings: Settings, dispatcher: Dispatcher) -> WorkerContext:
+    engine = engine_for(settings.resolved_database_url)
+    return WorkerContext(
+        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher
+    )
+
+
+@lru_cache
+def worker_context() -> WorkerContext:
+    """The context of this worker process (one per process, so the models load once)."""
+    from mapping_service.celery_app import celery_app
+
+    return make_context(get_settings(), CeleryDispatcher(celery_app))

@@ -20,21 +20,21 @@ NAMES = {400: "bad_request", 401: "unauthorized", 404: "not_found", 405: "method
 
 
 class ApiError(Exception):
-    def __init__(self, status: int, message: str, field: str | None = None, headers=None, **extra):
+    def __init__(self, code: int, message: str, field: str | None = None, headers=None, **extra):
         super().__init__(message)
-        self.status, self.message, self.field, self.headers = status, message, field, headers
+        self.code, self.message, self.field, self.headers = code, message, field, headers
         self.extra = extra
 
 
-def error_response(status: int, message: str, field: str | None = None, headers=None, **extra):
-    body = {"error": NAMES.get(status, "error"), "field": field, "message": message, **extra}
-    return JSONResponse(body, status_code=status, headers=headers)
+def error_response(code: int, message: str, field: str | None = None, headers=None, **extra):
+    body = {"error": NAMES.get(code, "error"), "field": field, "message": message, **extra}
+    return JSONResponse(body, status_code=code, headers=headers)
 
 
 def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def api_error(_: Request, exc: ApiError):
-        return error_response(exc.status, exc.message, exc.field, exc.headers, **exc.extra)
+        return error_response(exc.code, exc.message, exc.field, exc.headers, **exc.extra)
 
     @app.exception_handler(UploadRejectedError)
     async def rejected(_: Request, exc: UploadRejectedError):

@@ -1,5 +1,8 @@
 """Engines and sessions. SQLite (the embedded default) runs in WAL mode with a busy timeout,
-since the API and the workers write to the same file from different processes."""
+since the API and the workers write to the same file from different processes, and its
+transactions are begun by SQLAlchemy (``BEGIN IMMEDIATE``) rather than by the driver: the
+driver's own handling breaks savepoints, and a deferred transaction that reads and then writes
+can fail at once when another process writes meanwhile."""
 
 from __future__ import annotations
 
@@ -14,6 +17,7 @@ SQLITE_BUSY_TIMEOUT_MS = 30_000
 
 
 def _sqlite_pragmas(dbapi_connection, _record) -> None:
+    dbapi_connection.isolation_level = None  # the driver begins nothing itself
     cur = dbapi_connection.cursor()
     cur.execute("PRAGMA journal_mode=WAL")
     cur.execute(f"PRAGMA busy_timeout={SQLITE_BUSY_TIMEOUT_MS}")
@@ -26,6 +30,7 @@ def make_engine(url: str) -> Engine:
     if url.startswith("sqlite"):
         engine = create_engine(url, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_MS / 1000})
         event.listen(engine, "connect", _sqlite_pragmas)
+        event.listen(engine, "begin", lambda conn: conn.exec_driver_sql("BEGIN IMMEDIATE"))
         return engine
     if url.startswith("postgresql://"):
         url = "postgresql+psycopg://" + url.removeprefix("postgresql://")

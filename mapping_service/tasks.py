@@ -36,8 +36,10 @@ def _fail(ctx: WorkerContext, segment_id: str, reason: str) -> str:
     return Status.FAILED
 
 
-def _run(task, stage, segment_id: str) -> str:
-    ctx = worker_context()
+def run_stage(task, stage, segment_id: str, ctx: WorkerContext | None = None) -> str:
+    """Runs ``stage`` for the segment: bad data fails it with its reason, any other error is
+    retried with backoff until the retries are spent, then fails it."""
+    ctx = ctx or worker_context()
     try:
         return stage(ctx, segment_id)
     except SegmentFailedError as err:
@@ -51,12 +53,12 @@ def _run(task, stage, segment_id: str) -> str:
 
 @celery_app.task(name="calibration.fit_segment", bind=True, max_retries=None)
 def fit_segment(self, segment_id: str) -> str:
-    return _run(self, run_calibration, segment_id)
+    return run_stage(self, run_calibration, segment_id)
 
 
 @celery_app.task(name="lanes.detect_segment", bind=True, max_retries=None)
 def detect_segment(self, segment_id: str) -> str:
-    return _run(self, run_lanes, segment_id)
+    return run_stage(self, run_lanes, segment_id)
 
 
 def publish(ctx: WorkerContext, segment_id: str) -> str:
@@ -74,7 +76,7 @@ def publish(ctx: WorkerContext, segment_id: str) -> str:
 
 @celery_app.task(name="map.fuse_area", bind=True, max_retries=None)
 def fuse_area(self, segment_id: str) -> str:
-    return _run(self, publish, segment_id)
+    return run_stage(self, publish, segment_id)
 
 
 def reconcile(ctx: WorkerContext) -> list[str]:

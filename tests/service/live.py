@@ -1,0 +1,108 @@
+"""Helpers for the tests that run the service as separate processes, started with the same
+``lanemap`` commands docker-compose runs, on a database of their own (a fresh PostgreSQL
+database when ``LANEMAP_TEST_DATABASE_URL`` is set, else a SQLite file)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+from sqlalchemy import create_engine, text
+
+REPO = Path(__file__).resolve().parents[2]
+LANEMAP = str(Path(sys.executable).parent / "lanemap")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _admin(url: str):
+    return create_engine(url.replace("postgresql://", "postgresql+psycopg://", 1))
+
+
+class LiveEnvironment:
+    """Environment variables for a fresh database, broker and data folder; ``close`` drops
+    the database and stops every process still running."""
+
+    def __init__(self, tmp: Path, **extra: str):
+        admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
+        self.admin_url, self.db_name = admin_url, None
+        if admin_url:
+            self.db_name = f"lanemap_live_{uuid.uuid4().hex[:8]}"
+            eng = _admin(admin_url)
+            with eng.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
+                c.execute(text(f"CREATE DATABASE {self.db_name}"))
+            eng.dispose()
+            db_url = f"{admin_url.rpartition('/')[0]}/{self.db_name}"
+        else:
+            db_url = f"sqlite:///{tmp / 'live.sqlite'}"
+        broker = os.environ.get("LANEMAP_TEST_BROKER_URL")
+        if broker:  # a database index of its own, emptied first
+            broker = broker.rpartition("/")[0] + "/13"
+            import redis
+
+            redis.Redis.from_url(broker).flushdb()
+        self.env = {
+            **os.environ,
+            "LANEMAP_DATA_DIR": str(tmp / "data"),
+            "LANEMAP_DATABASE_URL": db_url,
+            "LANEMAP_BROKER_URL": broker or f"sqla+sqlite:///{tmp / 'broker.sqlite'}",
+            "PYTHONPATH": str(REPO),
+            **extra,
+        }
+        self.logs = tmp
+        self.processes: list[subprocess.Popen] = []
+
+    @property
+    def database_url(self) -> str:
+        return self.env["LANEMAP_DATABASE_URL"]
+
+    def run(self, *args: str) -> str:
+        done = subprocess.run(
+            [LANEMAP, *args], env=self.env, capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr[-3000:]
+        return done.stdout
+
+    def start(self, name: str, *args: str) -> subprocess.Popen:
+        log = (self.logs / f"{name}.log").open("ab")
+        p = subprocess.Popen([LANEMAP, *args], env=self.env, stdout=log, stderr=log, cwd=REPO)
+        self.processes.append(p)
+        return p
+
+    def log(self, name: str) -> str:
+        return (self.logs / f"{name}.log").read_text(errors="replace")[-4000:]
+
+    def close(self) -> None:
+        for p in self.processes:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in self.processes:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        if self.db_name:
+            eng = _admin(self.admin_url)
+            with eng.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
+                c.execute(text(f"DROP DATABASE IF EXISTS {self.db_name} WITH (FORCE)"))
+            eng.dispose()
+
+
+def wait_for(condition, timeout_s: float, what: str, every_s: float = 0.2):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        value = condition()
+        if value:
+            return value
+        time.sleep(every_s)
+    raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")

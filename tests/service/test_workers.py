@@ -1,0 +1,140 @@
+"""The worker stages on a real segment (the shipped camera networks; the lane detector is
+the fake behind ``model.inference``'s protocol): each stage moves the status on and queues the
+next, a rerun replaces instead of adding, too little turning is its own final status, faults
+become retries and then a failure with its reason, and stuck segments are re-enqueued."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+
+import pytest
+
+from mapping_service import segment_repository as repo
+from mapping_service.calibration_job import run_calibration
+from mapping_service.db_models import utcnow
+from mapping_service.lane_job import run_lanes
+from mapping_service.tasks import publish, reconcile, run_stage
+from tests.service.conftest import row_count
+from tests.service.test_api_upload import post
+
+
+def upload(service, folder, **fields) -> str:
+    r = post(service, (folder / "video.mp4").read_bytes(), (folder / "gps.csv").read_bytes(), **fields)
+    assert r.status_code == 202, r.text
+    return r.json()["id"]
+
+
+def status(service, seg_id) -> dict:
+    return service.client.get(f"/segments/{seg_id}", headers=service.auth()).json()
+
+
+@pytest.fixture
+def calibrated(service, corner):
+    seg_id = upload(service, corner, device_id="cam-A")
+    service.queued("calibration")
+    assert run_calibration(service.ctx, seg_id) == "calibrated"
+    return seg_id
+
+
+def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
+    seg_id = calibrated
+    st = status(service, seg_id)
+    assert st["status"] == "calibrated" and st["progress"] == {"done": 60, "total": 60}
+    assert service.queued("lanes") == [("lanes.detect_segment", [seg_id])]
+    cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
+    assert cam["verdict"] in ("calibrated", "low_confidence") and cam["camera_source"] == "segment"
+    assert 0.5 * cam["width"] < cam["fx"] < 2 * cam["width"] and cam["K"][0][0] == cam["fx"]
+    assert cam["frames_used"] > 0 and cam["frames_total"] == 59 and cam["r_z_min"] == 0.03
+    assert 1.0 < cam["camera_height_m"] < 2.5
+
+    assert run_lanes(service.ctx, seg_id) == "detecting"
+    assert service.queued("map") == [("map.fuse_area", [seg_id])]
+    n = row_count(service, "lane_observations")
+    detected = len(range(0, 60, 5))  # 10 fps, 2 detected frames per second
+    assert n == 2 * detected and service.ctx.detector().calls == detected
+    assert publish(service.ctx, seg_id) == "mapped"
+    assert row_count(service, "map_lanes") == n
+    assert status(service, seg_id)["status"] == "mapped"
+
+    lanes = service.client.get(f"/segments/{seg_id}/lanes", headers=service.auth()).json()
+    assert len(lanes["features"]) == n
+    lon, lat, _ = lanes["features"][0]["geometry"]["coordinates"][0]
+    box = f"{lon - 0.002},{lat - 0.002},{lon + 0.002},{lat + 0.002}"
+    found = service.client.get("/map/lanes", params={"bbox": box, "limit": 1000}).json()["features"]
+    assert 0 < len(found) <= n
+
+
+def test_rerunning_a_stage_replaces_its_results(service, calibrated):
+    run_lanes(service.ctx, calibrated)
+    first = [o.coordinates for o in repo.observations(service.sessions(), calibrated)]
+    with service.sessions() as s:  # as if the worker died after writing, before finishing
+        repo.set_status(s, calibrated, "detecting")
+        s.commit()
+    run_lanes(service.ctx, calibrated)
+    again = [o.coordinates for o in repo.observations(service.sessions(), calibrated)]
+    assert again == first
+    publish(service.ctx, calibrated)
+    publish(service.ctx, calibrated)
+    assert row_count(service, "map_lanes") == len(first)
+
+
+def test_a_calibrated_segment_is_not_calibrated_again(service, calibrated):
+    service.queued("lanes")
+    assert run_calibration(service.ctx, calibrated) == "calibrated"
+    assert service.queued("lanes") == [("lanes.detect_segment", [calibrated])]
+    assert status(service, calibrated)["attempts"] == 1
+
+
+def test_too_little_turning_is_its_own_final_status(service, simulated):
+    seg_id = upload(service, simulated.folders[0])
+    assert run_calibration(service.ctx, seg_id) == "insufficient_rotation"
+    st = status(service, seg_id)
+    assert st["status"] == "insufficient_rotation" and "r_z_min" in st["error"]
+    cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
+    assert cam["verdict"] == "insufficient_rotation" and cam["fx"] is None
+    assert service.queued("lanes") == []
+
+
+def test_a_straight_segment_borrows_its_devices_calibration(service, calibrated, simulated):
+    seg_id = upload(service, simulated.folders[0], device_id="cam-A")
+    assert run_calibration(service.ctx, seg_id) == "calibrated"
+    cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
+    own = service.client.get(f"/segments/{calibrated}/intrinsics", headers=service.auth()).json()
+    assert cam["camera_source"] == "device" and cam["fx"] == own["fx"]
+
+
+def test_a_fault_is_retried_then_fails_the_segment_with_its_reason(service, simulated):
+    seg_id = upload(service, simulated.folders[0])
+    calls = []
+
+    def broken_stage(ctx, segment_id):
+        calls.append(segment_id)
+        raise OSError("the disk went away")
+
+    @service.celery.task(bind=True, name="test.broken_stage", max_retries=None)
+    def broken(self, segment_id):
+        return run_stage(self, broken_stage, segment_id, service.ctx)
+
+    broken.apply(args=[seg_id])  # eager: each retry runs at once, in this process
+    assert calls == [seg_id] * (1 + service.settings.task_max_retries)
+    st = status(service, seg_id)
+    assert st["status"] == "failed" and "OSError: the disk went away" in st["error"]
+
+
+def test_a_segment_without_calibration_fails_with_its_reason(service, simulated):
+    seg_id = upload(service, simulated.folders[1])
+    assert run_stage(None, run_lanes, seg_id, service.ctx) == "failed"
+    assert "no calibration" in status(service, seg_id)["error"]
+
+
+def test_stuck_segments_are_enqueued_again(service, simulated):
+    seg_id = upload(service, simulated.folders[0])
+    service.queued("calibration")
+    assert reconcile(service.ctx) == []  # just uploaded: not stuck yet
+    with service.sessions() as s:
+        seg = repo.get(s, seg_id)
+        seg.status, seg.updated_at = "calibrating", utcnow() - timedelta(hours=1)
+        s.commit()
+    assert reconcile(service.ctx) == [seg_id]
+    assert service.queued("calibration") == [("calibration.fit_segment", [seg_id])]
+    assert reconcile(service.ctx) == []  # re-enqueued once per period

@@ -88,3 +88,13 @@ def test_the_checker_catches_violations():
     assert (
         violations("sim", "import numpy as np\nfrom geometry.camera import PinholeCamera") == set()
     )
+
+
+def test_the_api_process_loads_no_network():
+    """Only worker code reaches ``model``: the API answers without torch in its process."""
+    import subprocess
+    import sys
+
+    code = "import sys, mapping_service.app; print('torch' in sys.modules, 'model' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
+    assert out.stdout.split() == ["False", "False"], out.stderr[-2000:]

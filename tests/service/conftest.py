@@ -64,7 +64,9 @@ def engine(database_url):
 
 @pytest.fixture
 def broker_url(tmp_path) -> str:
-    return os.environ.get("LANEMAP_TEST_BROKER_URL") or f"sqla+sqlite:///{tmp_path / 'broker.sqlite'}"
+    return (
+        os.environ.get("LANEMAP_TEST_BROKER_URL") or f"sqla+sqlite:///{tmp_path / 'broker.sqlite'}"
+    )
 
 
 @pytest.fixture

@@ -22,8 +22,12 @@ def uploaded(service, simulated):
 
 def test_an_unknown_or_someone_elses_segment_is_not_found(service, uploaded):
     for path in ("", "/intrinsics", "/lanes"):
-        assert service.client.get(f"/segments/nope{path}", headers=service.auth()).status_code == 404
-        r = service.client.get(f"/segments/{uploaded}{path}", headers=service.auth(service.other_key))
+        assert (
+            service.client.get(f"/segments/nope{path}", headers=service.auth()).status_code == 404
+        )
+        r = service.client.get(
+            f"/segments/{uploaded}{path}", headers=service.auth(service.other_key)
+        )
         assert r.status_code == 404 and r.json()["error"] == "not_found"
         assert service.client.get(f"/segments/{uploaded}{path}").status_code == 401
 
@@ -66,7 +70,14 @@ def grid(service):
     road edge (category 20), every fourth seen twice."""
     with service.sessions() as s:
         for i in range(100):
-            s.add(_lane(5.0 + 0.001 * (i % 10), 52.0 + 0.001 * (i // 10), 20 if i % 3 == 0 else 1, 2 if i % 4 == 0 else 1))
+            s.add(
+                _lane(
+                    5.0 + 0.001 * (i % 10),
+                    52.0 + 0.001 * (i // 10),
+                    20 if i % 3 == 0 else 1,
+                    2 if i % 4 == 0 else 1,
+                )
+            )
         s.commit()
 
 
@@ -84,7 +95,14 @@ def test_a_box_returns_the_lanes_inside_as_rfc7946_geojson(service, grid):
     assert f["geometry"]["type"] == "LineString" and len(f["geometry"]["coordinates"][0]) == 3
     lon, lat, h = f["geometry"]["coordinates"][0]
     assert 4.99 < lon < 5.01 and 51.99 < lat < 52.01 and h == 10.0
-    assert set(f["properties"]) == {"id", "category", "n_observations", "n_contributors", "confidence", "updated_at"}
+    assert set(f["properties"]) == {
+        "id",
+        "category",
+        "n_observations",
+        "n_contributors",
+        "confidence",
+        "updated_at",
+    }
 
 
 def test_filters_by_category_and_observations(service, grid):
@@ -126,7 +144,9 @@ def test_a_bad_box_is_a_400_saying_what_is_allowed(service, bbox, words):
     assert r.json()["field"] == "bbox" and words in r.json()["message"]
 
 
-@pytest.mark.parametrize("params", [{"limit": "0"}, {"limit": "100000"}, {"next": "abc"}, {"limit": "x"}])
+@pytest.mark.parametrize(
+    "params", [{"limit": "0"}, {"limit": "100000"}, {"next": "abc"}, {"limit": "x"}]
+)
 def test_bad_paging_is_a_4xx(service, params):
     r = get_map(service, bbox="5,52,5.01,52.01", **params)
     assert r.status_code in (400, 422) and r.json()["message"]

@@ -43,7 +43,9 @@ def test_the_same_upload_twice_is_one_segment(service, segment):
     assert len(service.queued("calibration")) == 1
 
 
-def test_an_idempotency_key_returns_its_segment_and_refuses_other_content(service, segment, simulated):
+def test_an_idempotency_key_returns_its_segment_and_refuses_other_content(
+    service, segment, simulated
+):
     other = (simulated.folders[1] / "video.mp4").read_bytes(), segment[1]
     first = post(service, *segment, headers={"Idempotency-Key": "k-1"}).json()
     again = post(service, *segment, headers={"Idempotency-Key": "k-1"}).json()
@@ -131,7 +133,9 @@ def test_a_bad_recorded_at_and_an_unknown_field_are_named(service, segment):
 
 
 def test_a_body_that_is_not_multipart_is_refused(service):
-    r = service.client.post("/segments", content=b"{}", headers={**service.auth(), "Content-Type": "application/json"})
+    r = service.client.post(
+        "/segments", content=b"{}", headers={**service.auth(), "Content-Type": "application/json"}
+    )
     assert r.status_code == 422 and "multipart/form-data" in r.json()["message"]
 
 

@@ -51,7 +51,11 @@ def test_end_to_end_with_the_real_networks(live, corner):
     assert r.status_code == 202, r.text
     seg_id = r.json()["id"]
     final = client.wait(seg_id, timeout_s=600)
-    assert final["status"] == "mapped", (final, env.log("calibration-worker"), env.log("lane-worker"))
+    assert final["status"] == "mapped", (
+        final,
+        env.log("calibration-worker"),
+        env.log("lane-worker"),
+    )
     own = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     assert own, "the real detector found no lane in the whole segment"
     track = [line.split(",") for line in (corner / "gps.csv").read_text().splitlines()[1:]]
@@ -66,7 +70,8 @@ def _segment_row(env: LiveEnvironment, seg_id: str):
     eng = create_engine(env.database_url.replace("postgresql://", "postgresql+psycopg://", 1))
     with eng.connect() as c:
         row = c.execute(
-            text("SELECT status, stage_done, stage_total FROM segments WHERE id = :i"), {"i": seg_id}
+            text("SELECT status, stage_done, stage_total FROM segments WHERE id = :i"),
+            {"i": seg_id},
         ).one()
         counts = [
             c.execute(text(f"SELECT count(*) FROM {t}")).scalar_one()

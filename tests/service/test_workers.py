@@ -19,7 +19,9 @@ from tests.service.test_api_upload import post
 
 
 def upload(service, folder, **fields) -> str:
-    r = post(service, (folder / "video.mp4").read_bytes(), (folder / "gps.csv").read_bytes(), **fields)
+    r = post(
+        service, (folder / "video.mp4").read_bytes(), (folder / "gps.csv").read_bytes(), **fields
+    )
     assert r.status_code == 202, r.text
     return r.json()["id"]
 

@@ -25,7 +25,9 @@ def test_ground_truth_lanes_land_on_the_map_within_the_gps_error(corner):
     t = np.array([f["t"] for f in poses["frames"]])
     T_world_cam = T_enu @ T_ego_from_cam
     motions = [se3_inverse(T_world_cam[i + 1]) @ T_world_cam[i] for i in range(len(t) - 1)]
-    world = place_on_gps(t, chain_motions(np.array(motions), T_ego_from_cam), read_track(corner / "gps.csv"))
+    world = place_on_gps(
+        t, chain_motions(np.array(motions), T_ego_from_cam), read_track(corner / "gps.csv")
+    )
 
     o = poses["enu_origin"]
     world_enu = LocalENU(o["lat"], o["lon"], o["h"])

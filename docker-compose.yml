@@ -1,0 +1,90 @@
+# LaneMap in production: PostGIS, Redis, a one-shot migration, the API and one worker per
+# queue group. Settings come from .env (see .env.example); blobs live on the shared volume.
+x-lanemap: &lanemap
+  build: .
+  image: lanemap:latest
+  env_file: .env
+  environment:
+    LANEMAP_DATABASE_URL: postgresql://lanemap:${POSTGRES_PASSWORD}@postgis:5432/lanemap
+    LANEMAP_BROKER_URL: redis://redis:6379/0
+    LANEMAP_DATA_DIR: /data
+  volumes:
+    - blobs:/data
+  restart: unless-stopped
+
+services:
+  postgis:
+    image: postgis/postgis:15-3.3
+    environment:
+      POSTGRES_USER: lanemap
+      POSTGRES_DB: lanemap
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD}
+    volumes:
+      - pgdata:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U lanemap -d lanemap"]
+      interval: 5s
+      timeout: 5s
+      retries: 20
+    restart: unless-stopped
+
+  redis:
+    image: redis:7
+    command: ["redis-server", "--appendonly", "yes"]
+    volumes:
+      - redisdata:/data
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
+      timeout: 5s
+      retries: 20
+    restart: unless-stopped
+
+  migrate:
+    <<: *lanemap
+    command: ["lanemap", "migrate"]
+    restart: "no"
+    depends_on:
+      postgis:
+        condition: service_healthy
+
+  api:
+    <<: *lanemap
+    command: ["lanemap", "serve", "--no-workers", "--host", "0.0.0.0", "--port", "8000"]
+    ports:
+      - "${LANEMAP_PORT:-8000}:8000"
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=3)"]
+      interval: 10s
+      timeout: 5s
+      retries: 10
+
+  calibration-worker:
+    <<: *lanemap
+    command: ["lanemap", "worker", "--queues", "calibration"]
+    stop_grace_period: 5m  # a worker finishes its segment before it stops
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+
+  lane-worker:
+    <<: *lanemap
+    command: ["lanemap", "worker", "--queues", "lanes,map"]
+    stop_grace_period: 5m
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+
+volumes:
+  pgdata:
+  redisdata:
+  blobs:

@@ -163,5 +163,6 @@ def test_map_reads_can_require_a_key(service, grid):
 
 def test_the_openapi_document_lists_every_endpoint(service):
     paths = service.client.get("/openapi.json").json()["paths"]
-    assert {"/segments", "/segments/{segment_id}", "/segments/{segment_id}/intrinsics",
-            "/segments/{segment_id}/lanes", "/map/lanes", "/healthz", "/readyz"} <= set(paths)  # fmt: skip
+    seg = "/segments/{segment_id}"
+    expected = {"/segments", seg, f"{seg}/intrinsics", f"{seg}/lanes", "/map/lanes", "/healthz"}
+    assert expected | {"/readyz"} <= set(paths)

@@ -157,23 +157,25 @@ def parse_nmea(text: str) -> GpsTrack:
     return _track(t, col["lat"], col["lon"], col["alt"], motion["speed"], motion["course"])
 
 
-def _seconds(stamps: list) -> np.ndarray:
-    """ISO 8601 strings or numbers (seconds) as seconds from the first."""
+def _seconds(stamps: list, start: datetime | None = None) -> np.ndarray:
+    """ISO 8601 strings (as seconds from ``start``, default the first) or numbers (seconds
+    from the first)."""
     try:
         if all(isinstance(s, (int, float)) for s in stamps):
             t = np.array(stamps, dtype=float)
-        else:
-            parsed = [datetime.fromisoformat(str(s).replace("Z", "+00:00")) for s in stamps]
-            t = np.array([(p - parsed[0]).total_seconds() for p in parsed])
+            return t - t[0]
+        parsed = [datetime.fromisoformat(str(s).replace("Z", "+00:00")) for s in stamps]
+        origin = start or parsed[0]
+        return np.array([(p - origin).total_seconds() for p in parsed])
     except (TypeError, ValueError):
         raise GpsFormatError("GeoJSON times must be ISO 8601 strings or seconds") from None
-    return t - t[0]
 
 
-def parse_geojson(text: str) -> GpsTrack:
+def parse_geojson(text: str, start: datetime | None = None) -> GpsTrack:
     """A LineString (or a Feature or FeatureCollection holding one) whose properties carry one
     time per vertex (``coordTimes`` or ``times``), or Point features each with a ``time``
-    (and optionally ``speed`` m/s and ``course``). Coordinates are [lon, lat(, alt)]."""
+    (and optionally ``speed`` m/s and ``course``). Coordinates are [lon, lat(, alt)]. ISO
+    times become seconds from ``start`` (default: the first fix)."""
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
@@ -215,24 +217,26 @@ def parse_geojson(text: str) -> GpsTrack:
             "GeoJSON coordinates must be [lon, lat] or [lon, lat, alt] numbers"
         ) from None
     lon, lat, alt = zip(*xyz)
-    return _track(_seconds(stamps), lat, lon, alt, speed, course)
+    return _track(_seconds(stamps, start), lat, lon, alt, speed, course)
 
 
-def parse_track(text: str) -> GpsTrack:
-    """Any of the four formats, told apart by how the text starts."""
+def parse_track(text: str, start: datetime | None = None) -> GpsTrack:
+    """Any of the four formats, told apart by how the text starts. ``start``, the first
+    frame's time where known, anchors the absolute times of GPX and GeoJSON (NMEA's and the
+    CSV's count from their first fix)."""
     head = text.lstrip()
     if head.startswith("<"):
-        return parse_gpx(text)
+        return parse_gpx(text, start)
     if head.startswith("{") or head.startswith("["):
-        return parse_geojson(text)
+        return parse_geojson(text, start)
     if head.startswith("$"):
         return parse_nmea(text)
     return parse_csv(text)
 
 
-def read_track(path: Path) -> GpsTrack:
+def read_track(path: Path, start: datetime | None = None) -> GpsTrack:
     try:
         text = Path(path).read_text()
     except UnicodeDecodeError:
         raise GpsFormatError(f"{path} is not a text file") from None
-    return parse_track(text)
+    return parse_track(text, start)

@@ -33,7 +33,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
             status = None
             repo.set_status(s, segment_id, Status.CALIBRATING, 0, max(seg.frames, 1))
             repo.count_attempt(s, segment_id)
-        video_key, gps_key = seg.video_key, seg.gps_key
+        video_key, gps_key, recorded_at = seg.video_key, seg.gps_key, seg.recorded_at
         contributor_id, device_id = seg.contributor_id, seg.device_id
     if status is not None:
         if status in (Status.CALIBRATED, Status.DETECTING):
@@ -43,7 +43,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
     from model.inference import read_frames
 
     frames, fps = read_frames(ctx.store.local_path(video_key))
-    track = read_track(ctx.store.local_path(gps_key))
+    track = read_track(ctx.store.local_path(gps_key), recorded_at)
     result, _ = calibrate_frames(
         frames,
         fps,

@@ -65,7 +65,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
     from model.inference import read_frames
 
     frames, fps = read_frames(ctx.store.local_path(video_key))
-    track = read_track(ctx.store.local_path(gps_key))
+    track = read_track(ctx.store.local_path(gps_key), owner[2])
     k = pair_offset(fps)
     chain = np.arange(0, len(frames), k)
     step = max(1, round(fps / ctx.settings.lane_fps / k))  # chain frames per detected frame

@@ -1,18 +1,39 @@
 """The map's bounding-box query, in each back end's own spatial index: PostGIS's GiST index
 through ``ST_Intersects`` with ``ST_MakeEnvelope`` (SRID given, or the index is skipped), or
-SQLite's R*Tree followed by an exact test of the stored boxes. Results come in id order after
-a cursor, so pages never overlap."""
+SQLite's R*Tree followed by a test of the stored boxes (so SQLite may return a lane whose box,
+not whose line, touches the query box). Results come in id order after a cursor, so pages
+never overlap.
+
+Each row comes back as its GeoJSON Feature text, written by the database from the stored
+coordinate text (RFC 7946: lon, lat, ellipsoidal height), so the API only joins them: the
+per-lane cost stays in the query."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from datetime import datetime
 
 from sqlalchemy import text
 from sqlalchemy.orm import Session
 
-COLUMNS = "m.id, m.category, m.n_observations, m.n_contributors, m.confidence, m.updated_at, "
-COLUMNS += "m.coordinates"
+#: The Feature of row ``m``, in each dialect's string functions (the same text on both).
+FEATURE_SQL = {
+    "postgresql": (
+        '\'{"type":"Feature","id":\' || m.id || \',"geometry":{"type":"LineString",'
+        '"coordinates":\' || m.coordinates || \'},"properties":{"id":\' || m.id || '
+        "',\"category\":' || m.category || ',\"n_observations\":' || m.n_observations || "
+        "',\"n_contributors\":' || m.n_contributors || ',\"confidence\":' || "
+        'round(m.confidence::numeric, 4) || \',"updated_at":"\' || '
+        "to_char(m.updated_at AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS\"Z\"') || '\"}}'"
+    ),
+    "sqlite": (
+        '\'{"type":"Feature","id":\' || m.id || \',"geometry":{"type":"LineString",'
+        '"coordinates":\' || m.coordinates || \'},"properties":{"id":\' || m.id || '
+        "',\"category\":' || m.category || ',\"n_observations\":' || m.n_observations || "
+        "',\"n_contributors\":' || m.n_contributors || ',\"confidence\":' || "
+        'round(m.confidence, 4) || \',"updated_at":"\' || '
+        "strftime('%Y-%m-%dT%H:%M:%SZ', m.updated_at) || '\"}}'"
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -24,19 +45,9 @@ class BBox:
 
 
 @dataclass(frozen=True)
-class MapLaneRow:
+class MapFeature:
     id: int
-    category: int
-    n_observations: int
-    n_contributors: int
-    confidence: float
-    updated_at: datetime | str
-    coordinates: str  # GeoJSON coordinate text, [[lon, lat, h], ...]
-
-
-def _filters(category: int | None, min_observations: int) -> str:
-    sql = " AND m.id > :after AND m.n_observations >= :min_obs"
-    return sql + (" AND m.category = :category" if category is not None else "")
+    geojson: str  # the whole Feature
 
 
 def lanes_in_bbox(
@@ -46,7 +57,7 @@ def lanes_in_bbox(
     after_id: int = 0,
     category: int | None = None,
     min_observations: int = 1,
-) -> list[MapLaneRow]:
+) -> list[MapFeature]:
     """Up to ``limit`` map lanes touching ``box``, ids above ``after_id``, in id order."""
     params = {
         "a": box.min_lon,
@@ -58,16 +69,18 @@ def lanes_in_bbox(
         "category": category,
         "n": limit,
     }
-    if session.get_bind().dialect.name == "postgresql":
-        sql = (
-            f"SELECT {COLUMNS} FROM map_lanes m "
-            "WHERE ST_Intersects(m.geom, ST_MakeEnvelope(:a, :b, :c, :d, 4326))"
-        )
+    dialect = session.get_bind().dialect.name
+    select = f"SELECT m.id, {FEATURE_SQL[dialect]} FROM map_lanes m WHERE "
+    if dialect == "postgresql":
+        where = "ST_Intersects(m.geom, ST_MakeEnvelope(:a, :b, :c, :d, 4326))"
     else:
-        sql = (
-            f"SELECT {COLUMNS} FROM map_lanes m WHERE m.id IN (SELECT id FROM map_lanes_rtree "
-            "WHERE min_lon <= :c AND max_lon >= :a AND min_lat <= :d AND max_lat >= :b) "
-            "AND m.min_lon <= :c AND m.max_lon >= :a AND m.min_lat <= :d AND m.max_lat >= :b"
+        where = (
+            "m.id IN (SELECT id FROM map_lanes_rtree WHERE min_lon <= :c AND max_lon >= :a "
+            "AND min_lat <= :d AND max_lat >= :b) AND m.min_lon <= :c AND m.max_lon >= :a "
+            "AND m.min_lat <= :d AND m.max_lat >= :b"
         )
-    sql += _filters(category, min_observations) + " ORDER BY m.id LIMIT :n"
-    return [MapLaneRow(*r) for r in session.execute(text(sql), params)]
+    where += " AND m.id > :after AND m.n_observations >= :min_obs"
+    if category is not None:
+        where += " AND m.category = :category"
+    sql = select + where + " ORDER BY m.id LIMIT :n"
+    return [MapFeature(*r) for r in session.execute(text(sql), params)]

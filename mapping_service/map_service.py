@@ -1,14 +1,13 @@
 """The rules of reading the map: the box's syntax, order, range and area, the page size and
-cursor, and GeoJSON written straight from the stored coordinate text (RFC 7946: lon, lat,
+cursor, and the FeatureCollection around the Features the database wrote (RFC 7946: lon, lat,
 height; WGS84; no ``crs`` member)."""
 
 from __future__ import annotations
 
 import json
-from datetime import datetime
 
 from mapping_service.api_errors import ApiError
-from mapping_service.map_repository import BBox, MapLaneRow
+from mapping_service.map_repository import BBox
 
 BBOX_FORMAT = "bbox=min_lon,min_lat,max_lon,max_lat in degrees (WGS84), e.g. 5.10,52.08,5.12,52.09"
 
@@ -52,25 +51,6 @@ def parse_cursor(text: str | None) -> int:
     if not text.isdigit():
         raise ApiError(400, "next must be the value of a previous page's next link", "next")
     return int(text)
-
-
-def _time(value: datetime | str) -> str:
-    return value.isoformat() if isinstance(value, datetime) else str(value)
-
-
-def feature_json(row: MapLaneRow) -> str:
-    props = {
-        "id": row.id,
-        "category": row.category,
-        "n_observations": row.n_observations,
-        "n_contributors": row.n_contributors,
-        "confidence": round(row.confidence, 4),
-        "updated_at": _time(row.updated_at),
-    }
-    return (
-        f'{{"type":"Feature","id":{row.id},"geometry":{{"type":"LineString","coordinates":'
-        f'{row.coordinates}}},"properties":{json.dumps(props, separators=(",", ":"))}}}'
-    )
 
 
 def collection_json(features: list[str], links: list[dict] | None = None) -> str:

@@ -13,7 +13,6 @@ from mapping_service.app import SessionDep, state
 from mapping_service.map_repository import lanes_in_bbox
 from mapping_service.map_service import (
     collection_json,
-    feature_json,
     parse_bbox,
     parse_cursor,
 )
@@ -56,5 +55,5 @@ def map_lanes(
         params["next"] = str(rows[-1].id)
         href = f"{request.url.path}?{urlencode(params)}"
         links.append({"rel": "next", "href": href, "type": "application/geo+json"})
-    body = collection_json([feature_json(r) for r in rows], links)
+    body = collection_json([r.geojson for r in rows], links)
     return Response(body, media_type="application/geo+json")

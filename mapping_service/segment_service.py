@@ -101,7 +101,7 @@ def _accept(session, store, contributor, upload, idempotency_key) -> Accepted:
         return Accepted(earlier, duplicate=True)
     recorded_at = _recorded_at(upload.fields.get("recorded_at"))
     info = probe_video(store.local_path(video.key))
-    check_track(store.local_path(gps.key), info)
+    check_track(store.local_path(gps.key), info, recorded_at)
     segment = Segment(
         id=uuid.uuid4().hex,
         contributor_id=contributor.id,

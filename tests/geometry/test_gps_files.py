@@ -87,3 +87,19 @@ def test_geojson_linestring_with_coord_times_and_points_with_times():
 def test_bad_tracks_of_each_format_say_what_is_wrong(text, message):
     with pytest.raises(GpsFormatError, match=message):
         parse_track(text)
+
+
+def test_absolute_times_count_from_the_first_frame_when_it_is_known(simulated):
+    """The simulator's GPX and CSV hold the same fixes; the CSV counts from the first frame,
+    the GPX in UTC: with the recording's start time they agree to the millisecond."""
+    from datetime import datetime
+
+    from geometry.gps_files import read_track
+
+    folder = simulated.folders[0]
+    start = datetime.fromisoformat(
+        json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
+    )
+    csv, gpx = read_track(folder / "gps.csv"), read_track(folder / "gps.gpx", start)
+    assert csv.t[0] > 0 and np.allclose(gpx.t, csv.t, atol=1e-3)
+    assert read_track(folder / "gps.gpx").t[0] == 0.0  # without it: from the first fix

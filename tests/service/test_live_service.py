@@ -47,7 +47,10 @@ def test_end_to_end_with_the_real_networks(live, corner):
     client = _api(env)
     env.start("calibration-worker", "worker", "--queues", "calibration")
     env.start("lane-worker", "worker", "--queues", "lanes,map")
-    r = client.upload(corner / "video.mp4", corner / "gps.gpx", device_id="e2e-cam")
+    started = json.loads((corner / "gps_truth.json").read_text())["recorded_at"]
+    r = client.upload(
+        corner / "video.mp4", corner / "gps.gpx", device_id="e2e-cam", recorded_at=started
+    )
     assert r.status_code == 202, r.text
     seg_id = r.json()["id"]
     final = client.wait(seg_id, timeout_s=600)
@@ -109,5 +112,5 @@ def test_a_worker_killed_mid_segment_is_finished_after_restart_without_duplicate
     lanes = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     keys = [(f["properties"]["frame_index"], f["properties"]["lane_index"]) for f in lanes]
     assert len(set(keys)) == len(keys) == n_obs
-    assert json.loads(json.dumps(final))["attempts"] >= 3  # calibration, lanes, lanes again
+    assert final["attempts"] >= 3  # calibration, lanes, lanes again
     client.close()

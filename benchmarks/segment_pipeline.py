@@ -1,0 +1,118 @@
+"""A 60 s, 10 fps simulator segment from upload to mapped with the shipped tiny models, on
+the embedded default (``lanemap serve``: API and an in-process worker, SQLite, local blobs).
+
+    python benchmarks/segment_pipeline.py [--seconds 60] [--fps 10] [--runs 1]
+
+The segment (urban preset, 480x320) is recorded once under benchmarks/.data/pipeline. The
+script starts the service, uploads the segment over HTTP and follows its status every 0.1 s;
+each stage's time is the time between the status changes it sees (the lane stage ends when
+its progress reaches the last frame). Prints the wall time and each stage's share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+import numpy as np  # noqa: E402
+
+from mapping_service.http_client import FINAL, LaneMapClient  # noqa: E402
+from sim.recorder import SimulationRequest, simulate  # noqa: E402
+
+DATA = Path(__file__).parent / ".data" / "pipeline"
+LANEMAP = str(Path(sys.executable).parent / "lanemap")
+STAGES = ("upload", "queued", "calibrating", "calibrated", "detecting", "publishing")
+
+
+def segment(seconds: float, fps: float) -> Path:
+    out = DATA / f"urban-{seconds:g}s-{fps:g}fps"
+    found = sorted((out / "segments").glob("*/video.mp4")) if out.exists() else []
+    if found:
+        return found[0].parent
+    req = SimulationRequest(out, "urban", 961, frames=int(seconds * fps), fps=fps)
+    return simulate(req)[0]
+
+
+def run_once(folder: Path, port: int) -> dict[str, float]:
+    data = DATA / "service"
+    shutil.rmtree(data, ignore_errors=True)
+    env = {**os.environ, "LANEMAP_DATA_DIR": str(data)}
+    key = (
+        subprocess.run(
+            [LANEMAP, "keys", "create", "bench"],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        .stdout.strip()
+        .splitlines()[-1]
+    )
+    log = (DATA / "serve.log").open("wb")
+    server = subprocess.Popen(
+        [LANEMAP, "serve", "--port", str(port)], env=env, stdout=log, stderr=log
+    )
+    client = LaneMapClient(f"http://127.0.0.1:{port}", key)
+    try:
+        client.wait_ready(120)
+        time.sleep(3.0)  # let the worker start consuming
+        marks = {"start": time.perf_counter()}
+        r = client.upload(folder / "video.mp4", folder / "gps.csv")
+        assert r.status_code == 202, r.text
+        seg_id = r.json()["id"]
+        marks["uploaded"] = time.perf_counter()
+        while True:
+            st = client.status(seg_id)
+            now, status = time.perf_counter(), st["status"]
+            marks.setdefault(status, now)
+            p = st["progress"]
+            if status == "detecting" and p["total"] and p["done"] == p["total"]:
+                marks.setdefault("detected", now)
+            if status in FINAL:
+                break
+            time.sleep(0.1)
+        assert status == "mapped", st
+    finally:
+        client.close()
+        server.terminate()
+        server.wait(timeout=60)
+    m = marks
+    return {
+        "upload": m["uploaded"] - m["start"],
+        "queued": m["calibrating"] - m["uploaded"],
+        "calibrating": m["calibrated"] - m["calibrating"],
+        "calibrated": m["detecting"] - m["calibrated"],
+        "detecting": m["detected"] - m["detecting"],
+        "publishing": m["mapped"] - m["detected"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--fps", type=float, default=10.0)
+    ap.add_argument("--runs", type=int, default=1)
+    ap.add_argument("--port", type=int, default=8792)
+    args = ap.parse_args()
+    folder = segment(args.seconds, args.fps)
+    runs = [run_once(folder, args.port) for _ in range(args.runs)]
+    med = {s: float(np.median([r[s] for r in runs])) for s in STAGES}
+    total = sum(med.values())
+    print(f"\n{args.seconds:g} s at {args.fps:g} fps (480x320), median of {args.runs} run(s)\n")
+    print("| stage | seconds | share |")
+    print("|---|---|---|")
+    for s in STAGES:
+        print(f"| {s} | {med[s]:.1f} | {med[s] / total:.0%} |")
+    print(f"| **upload to mapped** | **{total:.1f}** | 100% |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,12 +3,13 @@
     python benchmarks/map_query.py [--lanes 1000000] [--backends sqlite,postgis]
         [--postgres postgresql://postgres@127.0.0.1:5432/postgres] [--queries 200]
 
-Fills a map of ``--lanes`` lane lines (45 m, 13 vertices each, in a 40 x 40 km square; built
-once and kept under benchmarks/.data) on each back end through the Alembic migrations, starts
-the API as its own process (``lanemap serve --no-workers``) and times random boxes of about
-1 km and 5 km: the repository's SQL alone (executed and fetched) and the whole HTTP request
-(one page of at most 1000 lanes). Prints p50/p99 of each, their ratio, and the API's time per
-100 features returned.
+Fills a map of ``--lanes`` lane lines (45 m, 13 vertices each, end to end along 2 km drives
+in a 40 x 40 km square; built once and kept under benchmarks/.data) on each back end through
+the Alembic migrations, starts the API as its own process (``lanemap serve --no-workers``) and
+times random boxes of about 1 km and 5 km: the repository's SQL alone (executed and fetched)
+and the whole HTTP request (one page of at most 1000 lanes), each box once untimed first so
+both read a warm cache. Prints p50/p99 of each, their ratio, and the API's time per 100
+features returned.
 """
 
 from __future__ import annotations
@@ -41,14 +42,22 @@ COLUMNS += "min_lon, min_lat, max_lon, max_lat"
 
 
 def lanes(n: int, seed: int = 0):
-    """Rows of ``n`` random 45 m lane lines (13 vertices, gently curved)."""
+    """Rows of ``n`` lane lines of 45 m (13 vertices) laid end to end along gently curving
+    drives of 2 km, drive after drive, as segments would add them to the map (so that the
+    rows of one area are stored near one another, as they are in a real map)."""
     rng = np.random.default_rng(seed)
-    s = np.linspace(0.0, 45.0, 13)
+    per_drive, s = 45, np.linspace(0.0, 45.0, 13)
     for start in range(0, n, 50_000):
         k = min(50_000, n - start)
-        x0, y0 = rng.uniform(0, SIDE_M, (2, k))
-        heading = rng.uniform(0, 2 * np.pi, k)[:, None] + rng.normal(0, 0.002, (k, 1)) * s
-        x, y = x0[:, None] + s * np.cos(heading), y0[:, None] + s * np.sin(heading)
+        drives = -(-k // per_drive)
+        x0, y0 = rng.uniform(2000, SIDE_M - 2000, (2, drives))
+        turn = np.cumsum(rng.normal(0, 0.05, (drives, per_drive)), 1)  # rad per lane
+        heading = rng.uniform(0, 2 * np.pi, (drives, 1)) + turn
+        step = 45.0 * np.stack([np.cos(heading), np.sin(heading)], -1)
+        ends = np.cumsum(step, 1) - step  # each lane's start along its drive
+        starts = ends.reshape(-1, 2)[:k] + np.repeat(np.stack([x0, y0], 1), per_drive, 0)[:k]
+        hd = heading.reshape(-1)[:k, None]
+        x, y = starts[:, :1] + s * np.cos(hd), starts[:, 1:] + s * np.sin(hd)
         lon, lat = LON0 + x / M_PER_DEG_LON, LAT0 + y / M_PER_DEG_LAT
         h = 40.0 + rng.normal(0, 0.5, (k, 1)) + 0.0 * s
         for i in range(k):
@@ -151,6 +160,7 @@ def measure(backend: str, url: str, queries: int, port: int) -> list[dict]:
             raw, full, counts = [], [], []
             for i, b in enumerate(boxes(side, queries, seed=int(side))):
                 with Session(engine) as s:
+                    lanes_in_bbox(s, b, PAGE + 1)  # both timings below on a warm cache
                     t = time.perf_counter()
                     found = lanes_in_bbox(s, b, PAGE + 1)
                     raw.append(time.perf_counter() - t)

@@ -6,12 +6,15 @@ the embedded default (``lanemap serve``: API and an in-process worker, SQLite, l
 The segment (urban preset, 480x320) is recorded once under benchmarks/.data/pipeline. The
 script starts the service, uploads the segment over HTTP and follows its status every 0.1 s;
 each stage's time is the time between the status changes it sees (the lane stage ends when
-its progress reaches the last frame). Prints the wall time and each stage's share.
+its progress reaches the last frame). Prints the wall time and each stage's share, and how
+far the stored lane points lie from the world's true lines (the whole chain: detection,
+camera, trajectory and GPS; before any fusion).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -23,6 +26,8 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
+from geometry.geodesy import LocalENU  # noqa: E402
+from geometry.polyline import point_to_polyline_distance  # noqa: E402
 from mapping_service.http_client import FINAL, LaneMapClient  # noqa: E402
 from sim.recorder import SimulationRequest, simulate  # noqa: E402
 
@@ -40,7 +45,23 @@ def segment(seconds: float, fps: float) -> Path:
     return simulate(req)[0]
 
 
-def run_once(folder: Path, port: int) -> dict[str, float]:
+def placement_m(folder: Path, lanes: dict) -> np.ndarray:
+    """Horizontal distance (m) of every stored lane point to the nearest line of the world's
+    ground-truth map."""
+    truth = json.loads((folder.parents[1] / "map.geojson").read_text())["features"]
+    o = json.loads((folder / "poses.json").read_text())["enu_origin"]
+    enu = LocalENU(o["lat"], o["lon"], o["h"])
+
+    def to_enu(coords):
+        c = np.asarray(coords, dtype=float)
+        return enu.enu_from_geodetic(c[:, 1], c[:, 0], c[:, 2])[:, :2]
+
+    lines = [to_enu(f["geometry"]["coordinates"]) for f in truth]
+    pts = np.concatenate([to_enu(f["geometry"]["coordinates"]) for f in lanes["features"]])
+    return np.min([point_to_polyline_distance(pts, ln) for ln in lines], 0)
+
+
+def run_once(folder: Path, port: int) -> tuple[dict[str, float], np.ndarray]:
     data = DATA / "service"
     shutil.rmtree(data, ignore_errors=True)
     env = {**os.environ, "LANEMAP_DATA_DIR": str(data)}
@@ -79,12 +100,13 @@ def run_once(folder: Path, port: int) -> dict[str, float]:
                 break
             time.sleep(0.1)
         assert status == "mapped", st
+        errors = placement_m(folder, client.http.get(f"/segments/{seg_id}/lanes").json())
     finally:
         client.close()
         server.terminate()
         server.wait(timeout=60)
     m = marks
-    return {
+    stages = {
         "upload": m["uploaded"] - m["start"],
         "queued": m["calibrating"] - m["uploaded"],
         "calibrating": m["calibrated"] - m["calibrating"],
@@ -92,6 +114,7 @@ def run_once(folder: Path, port: int) -> dict[str, float]:
         "detecting": m["detected"] - m["detecting"],
         "publishing": m["mapped"] - m["detected"],
     }
+    return stages, errors
 
 
 def main() -> int:
@@ -102,7 +125,8 @@ def main() -> int:
     ap.add_argument("--port", type=int, default=8792)
     args = ap.parse_args()
     folder = segment(args.seconds, args.fps)
-    runs = [run_once(folder, args.port) for _ in range(args.runs)]
+    results = [run_once(folder, args.port) for _ in range(args.runs)]
+    runs, errors = [r[0] for r in results], results[-1][1]
     med = {s: float(np.median([r[s] for r in runs])) for s in STAGES}
     total = sum(med.values())
     print(f"\n{args.seconds:g} s at {args.fps:g} fps (480x320), median of {args.runs} run(s)\n")
@@ -111,6 +135,12 @@ def main() -> int:
     for s in STAGES:
         print(f"| {s} | {med[s]:.1f} | {med[s] / total:.0%} |")
     print(f"| **upload to mapped** | **{total:.1f}** | 100% |")
+    q = np.percentile(errors, [50, 90])
+    print(
+        f"\nplacement: {len(errors)} stored lane points; distance to the nearest true line "
+        f"median {q[0]:.2f} m, 90th percentile {q[1]:.2f} m; within 1 m: "
+        f"{np.mean(errors < 1.0):.0%}"
+    )
     return 0
 
 

@@ -34,7 +34,14 @@ def make_engine(url: str) -> Engine:
         return engine
     if url.startswith("postgresql://"):
         url = "postgresql+psycopg://" + url.removeprefix("postgresql://")
-    return create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+    # The service's queries are short and bounded (a capped box, a page of at most 1000 rows):
+    # JIT compilation and parallel workers cost more than they save on them. Measured on the
+    # 5 km box of benchmarks/map_query.py: 101 ms with both (17 ms of it JIT, the rest mostly
+    # starting the workers) against 16 ms of work.
+    options = "-c jit=off -c max_parallel_workers_per_gather=0"
+    return create_engine(
+        url, pool_pre_ping=True, pool_size=5, max_overflow=10, connect_args={"options": options}
+    )
 
 
 @lru_cache

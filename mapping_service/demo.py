@@ -51,16 +51,24 @@ def run_demo(args: argparse.Namespace) -> int:
             return 1
         seg_id = r.json()["id"]
         print(f"uploaded segment {seg_id}")
-        bar = tqdm(total=1, unit="frame")
+        bars: dict[str, tqdm] = {}
 
         def show(st: dict) -> None:
-            bar.set_description(st["status"])
-            bar.total = max(st["progress"]["total"], 1)
-            bar.n = st["progress"]["done"]
+            """One bar per stage, filled by the stage's frames done."""
+            status, p = st["status"], st["progress"]
+            if status not in bars:
+                for b in bars.values():
+                    b.close()
+                bars[status] = tqdm(total=p["total"] or None, desc=f"{status:>12}", unit="frame")
+            bar = bars[status]
+            if p["total"] and bar.total != p["total"]:
+                bar.total = p["total"]
+            bar.n = p["done"]
             bar.refresh()
 
         final = client.wait(seg_id, on_status=show)
-        bar.close()
+        for b in bars.values():
+            b.close()
         if final["status"] != "mapped":
             print(f"segment {final['status']}: {final.get('error')}", file=sys.stderr)
             return 1

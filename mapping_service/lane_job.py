@@ -27,15 +27,15 @@ MAP_TASK = "map.fuse_area"
 BATCH = 16
 
 
-def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, chain: np.ndarray, fx: float):
-    """``T_next_from_cam`` between consecutive chain frames, from the pose network. Its
+def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, fx: float):
+    """``T_next_from_cam`` between consecutive frames of the chain, from the pose network. Its
     rotations are rescaled by its own focal length over the fitted one: on a camera it has not
     learnt, the image moves by about focal x angle, so it reads angles that much off (see
     ``calibrate_frames``)."""
     motions = []
-    for s in range(0, len(chain) - 1, BATCH):
-        a, b = chain[s : s + BATCH + 1][:-1], chain[s + 1 : s + BATCH + 1]
-        motions += ctx.estimator().motions([frames[i] for i in a], [frames[i] for i in b])
+    for s in range(0, len(frames) - 1, BATCH):
+        a, b = frames[s : s + BATCH], frames[s + 1 : s + BATCH + 1]
+        motions += ctx.estimator().motions(list(a[: len(b)]), list(b))
     out = []
     for m in motions:
         R = so3_exp(m.axis_angle * (m.K[0, 0] / fx))
@@ -56,6 +56,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         repo.set_status(s, segment_id, Status.DETECTING, 0, seg.frames)
         repo.count_attempt(s, segment_id)
         result, video_key, gps_key = dict(cal.result), seg.video_key, seg.gps_key
+        seg_fps, n_frames = seg.fps, seg.frames
         owner = (seg.contributor_id, seg.device_id, seg.recorded_at)
     try:
         camera = camera_from_json(result, "the segment's calibration")
@@ -64,13 +65,18 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
 
     from model.inference import read_frames
 
-    frames, fps = read_frames(ctx.store.local_path(video_key))
+    k = pair_offset(seg_fps)
+    # Only the chain's frames (every k-th, about 0.1 s apart) are kept in memory.
+    frames, fps = read_frames(ctx.store.local_path(video_key), every=k)
     track = read_track(ctx.store.local_path(gps_key), owner[2])
-    k = pair_offset(fps)
-    chain = np.arange(0, len(frames), k)
+    chain = np.arange(len(frames)) * k  # each kept frame's index in the video
+    if len(chain) < 3:
+        raise SegmentFailedError(
+            f"the video is too short to follow: {len(chain)} frames 0.1 s apart"
+        )
     step = max(1, round(fps / ctx.settings.lane_fps / k))  # chain frames per detected frame
     T_ego_from_cam = se3_inverse(camera.T_cam_from_ego)
-    motions = chain_frame_motions(ctx, frames, chain, camera.K[0, 0])
+    motions = chain_frame_motions(ctx, frames, camera.K[0, 0])
     T_odom_from_ego = chain_motions(motions, T_ego_from_cam)
     try:
         world = place_on_gps(chain / fps, T_odom_from_ego, track)
@@ -80,13 +86,13 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         ) from None
     rows, detected = [], range(0, len(chain), step)
     for c in detected:
-        lanes = ctx.detector().detect(frames[chain[c]], camera.K, camera.T_cam_from_ego)
+        lanes = ctx.detector().detect(frames[c], camera.K, camera.T_cam_from_ego)
         for j, lane in enumerate(ln for ln in lanes if len(ln.points) >= 2):
             rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
-        ctx.progress(segment_id, chain[c] + 1, len(frames))
+        ctx.progress(segment_id, chain[c] + 1, n_frames)
     with unit_of_work(ctx.sessions) as s:
         repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows)
-        repo.set_status(s, segment_id, Status.DETECTING, len(frames), len(frames))
+        repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
     ctx.dispatcher.send(MAP_TASK, segment_id)
     return Status.DETECTING
 

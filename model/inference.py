@@ -35,9 +35,10 @@ __all__ = [
 ]
 
 
-def read_frames(path: Path) -> tuple[np.ndarray, float]:
-    """All frames ``(N, H, W, 3) uint8`` of a video file and its frame rate."""
-    frames, fps, _ = decode_video(Path(path))
+def read_frames(path: Path, every: int = 1) -> tuple[np.ndarray, float]:
+    """The frames ``(N, H, W, 3) uint8`` of a video file (every ``every``-th from the first)
+    and its frame rate."""
+    frames, fps, _ = decode_video(Path(path), every=every)
     return frames, fps
 
 

@@ -33,14 +33,17 @@ class Segment:
 
 
 def decode_video(
-    path: Path, size: tuple[int, int] | None = None
+    path: Path, size: tuple[int, int] | None = None, every: int = 1
 ) -> tuple[np.ndarray, float, tuple[int, int]]:
-    """Frames (resized to ``size`` = (W, H) if given), the frame rate and the original size."""
+    """Frames (every ``every``-th from the first, resized to ``size`` = (W, H) if given), the
+    frame rate and the original size."""
     with av.open(str(path)) as container:
         stream = container.streams.video[0]
         fps = float(stream.average_rate)
         frames = []
-        for frame in container.decode(stream):
+        for i, frame in enumerate(container.decode(stream)):
+            if i % every:
+                continue  # decoded (the codec needs it) but not kept
             rgb = frame.to_ndarray(format="rgb24")
             original = (rgb.shape[1], rgb.shape[0])
             if size is not None and original != tuple(size):

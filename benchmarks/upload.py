@@ -3,13 +3,14 @@ disk, and the API process's peak memory as the upload grows.
 
     python benchmarks/upload.py [--sizes-mb 100,1000] [--repeats 3]
 
-Each size is a real H.264 MP4 (lossless random noise, so that the file is large) with a GPS
-track covering it, made once under benchmarks/.data/upload. For each size a fresh API process
-(``lanemap serve --no-workers``, embedded SQLite) takes the upload over HTTP on localhost;
-the time runs from the first byte sent to the 202 answer (streaming to the blob store,
-hashing, the video and GPS checks, the row). The raw write is the same bytes written in 1 MiB
-chunks and fsynced, as the blob store does, into the same data folder. The peak resident
-memory of the API process is read from /proc before and after. Prints medians.
+Each size is a real H.264 MP4 (random noise, so that it is large) with a GPS track covering
+it, made once under benchmarks/.data/upload. For each size a fresh API process (``lanemap
+serve --no-workers``, embedded SQLite) takes a small upload first (opening its database and
+broker connections), then the measured one over HTTP on localhost: curl sends it, and the
+time runs from its first byte to the 202 answer (streaming to the blob store, hashing, the
+video and GPS checks, the row). The raw write is the same bytes written in 1 MiB chunks and
+fsynced, as the blob store does, into the same data folder. The peak resident memory of the
+API process is read from /proc before and after the measured upload. Prints medians.
 """
 
 from __future__ import annotations
@@ -37,17 +38,20 @@ MIB = 1024 * 1024
 
 
 def make_video(path: Path, size_mb: int) -> None:
-    """Lossless noise frames until the file passes ``size_mb``; plus its GPS (gps.csv)."""
+    """Noise frames until the file passes ``size_mb``; plus its GPS (gps.csv)."""
     rng = np.random.default_rng(size_mb)
     tmp = path.with_suffix(".part")
-    frames = 0
+    frames, written = 0, 0
     with av.open(str(tmp), "w", format="mp4") as out:
-        stream = out.add_stream("libx264", rate=FPS, options={"qp": "0", "preset": "ultrafast"})
+        # Noise at a fixed quantiser: frames of a few hundred kB, like a high-bitrate dashcam's
+        # (lossless noise would make each frame megabytes, slow to decode for the check).
+        stream = out.add_stream("libx264", rate=FPS, options={"qp": "30", "preset": "ultrafast"})
         stream.width, stream.height, stream.pix_fmt = W, H, "yuv420p"
         stream.time_base = Fraction(1, FPS)
-        while tmp.stat().st_size < size_mb * 1e6 or frames < 2 * FPS:
+        while written < size_mb * 1e6 or frames < 2 * FPS:
             img = rng.integers(0, 256, (H, W, 3), dtype=np.uint8)
             for packet in stream.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
+                written += packet.size
                 out.mux(packet)
             frames += 1
         for packet in stream.encode():
@@ -78,7 +82,21 @@ def raw_write_s(src: Path, folder: Path) -> float:
     return dt
 
 
-def upload_once(video: Path, port: int, folder: Path) -> tuple[float, float, float]:
+def curl_upload(video: Path, port: int, key: str) -> float:
+    """Seconds from curl's first byte to the 202."""
+    gps = video.with_name(video.stem + ".csv")
+    # curl sends the body: a Python client would take a core from the server it measures.
+    cmd = [
+        "curl", "-sS", "-o", "/dev/null", "-w", "%{http_code} %{time_total}",
+        "-H", f"Authorization: Bearer {key}", "-F", f"video=@{video};type=video/mp4",
+        "-F", f"gps=@{gps};type=text/csv", f"http://127.0.0.1:{port}/segments",
+    ]  # fmt: skip
+    code, dt = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.split()
+    assert code == "202", code
+    return float(dt)
+
+
+def upload_once(video: Path, warmup: Path, port: int, folder: Path) -> tuple[float, float, float]:
     """(seconds to the 202, peak RSS MiB at start, peak RSS MiB after) on a fresh API."""
     shutil.rmtree(folder, ignore_errors=True)
     env = {**os.environ, "LANEMAP_DATA_DIR": str(folder), "LANEMAP_MAX_VIDEO_BYTES": str(4 << 30)}
@@ -96,14 +114,9 @@ def upload_once(video: Path, port: int, folder: Path) -> tuple[float, float, flo
                     break
             except httpx.HTTPError:
                 time.sleep(0.1)
+        curl_upload(warmup, port, key)  # the first request opens the database and broker
         before = peak_rss_mb(api.pid)
-        gps = video.with_name(video.stem + ".csv")
-        with video.open("rb") as v, gps.open("rb") as g:
-            files = {"video": ("video.mp4", v, "video/mp4"), "gps": ("gps.csv", g, "text/csv")}
-            t = time.perf_counter()
-            r = client.post("/segments", files=files, headers={"Authorization": f"Bearer {key}"})
-            dt = time.perf_counter() - t
-        assert r.status_code == 202, r.text
+        dt = curl_upload(video, port, key)
         return dt, before, peak_rss_mb(api.pid)
     finally:
         api.terminate()
@@ -118,6 +131,9 @@ def main() -> int:
     args = ap.parse_args()
     DATA.mkdir(parents=True, exist_ok=True)
     rows = []
+    warmup = DATA / "noise-5mb.mp4"
+    if not warmup.exists():
+        make_video(warmup, 5)
     for size in (int(s) for s in args.sizes_mb.split(",")):
         video = DATA / f"noise-{size}mb.mp4"
         if not video.exists():
@@ -125,7 +141,7 @@ def main() -> int:
         nbytes = video.stat().st_size
         ups, raws, peaks = [], [], []
         for _ in range(args.repeats):
-            dt, before, after = upload_once(video, args.port, DATA / "service")
+            dt, before, after = upload_once(video, warmup, args.port, DATA / "service")
             ups.append(dt)
             raws.append(raw_write_s(video, DATA))
             peaks.append((before, after))

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import queue
+import threading
 import uuid
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -57,24 +59,51 @@ class BlobStore(Protocol):
 
 class LocalBlobWriter:
     """Streams into ``root/tmp`` while hashing and counting; ``commit`` moves the file to its
-    content address, ``abort`` (or passing the limit) removes it."""
+    content address, ``abort`` (or passing the limit) removes it.
+
+    Hashing and writing run on a thread of their own, fed through a short bounded queue, so
+    that they overlap with receiving and parsing the request (both release the GIL on large
+    buffers); the queue keeps at most ``QUEUE_CHUNKS`` chunks in memory."""
+
+    QUEUE_CHUNKS = 16
 
     def __init__(self, store: LocalBlobStore, max_bytes: int | None):
         self.store, self.max_bytes = store, max_bytes
         self.tmp = store.root / "tmp" / f"{uuid.uuid4().hex}.part"
         self.out = self.tmp.open("wb")
         self.digest, self.size = hashlib.sha256(), 0
+        self.queue: queue.Queue[bytes | None] = queue.Queue(self.QUEUE_CHUNKS)
+        self.error: BaseException | None = None
+        self.dropping = False  # aborted: the thread discards what is still queued
+        self.thread = threading.Thread(target=self._drain, daemon=True)
+        self.thread.start()
+
+    def _drain(self) -> None:
+        while (chunk := self.queue.get()) is not None:
+            if self.error is None and not self.dropping:
+                try:
+                    self.digest.update(chunk)
+                    self.out.write(chunk)
+                except BaseException as err:  # re-raised by commit on the caller's thread
+                    self.error = err
 
     def write(self, chunk: bytes) -> None:
         self.size += len(chunk)
         if self.max_bytes is not None and self.size > self.max_bytes:
             self.abort()
             raise BlobTooLargeError(self.max_bytes)
-        self.digest.update(chunk)
-        self.out.write(chunk)
+        self.queue.put(chunk if isinstance(chunk, bytes) else bytes(chunk))
+
+    def _stop(self) -> None:
+        if self.thread.is_alive():
+            self.queue.put(None)
+            self.thread.join()
 
     def commit(self) -> StoredBlob:
         try:
+            self._stop()
+            if self.error is not None:
+                raise self.error
             self.out.flush()
             os.fsync(self.out.fileno())
             self.out.close()
@@ -88,6 +117,8 @@ class LocalBlobWriter:
             self.abort()
 
     def abort(self) -> None:
+        self.dropping = True
+        self._stop()
         self.out.close()
         self.tmp.unlink(missing_ok=True)
 

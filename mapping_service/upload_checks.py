@@ -15,8 +15,8 @@ from geometry.gps_files import GpsFormatError, read_track
 from geometry.gps_track import GpsTrack
 
 MIN_FRAMES = 2
-#: Frames decoded at upload to show the stream decodes (B-frames may need a few packets).
-DECODED_FRAMES = 8
+#: Frames decoded at upload to show the stream decodes (the worker decodes the rest).
+DECODED_FRAMES = MIN_FRAMES
 #: The share of the video's duration the GPS track must cover.
 MIN_OVERLAP = 0.5
 

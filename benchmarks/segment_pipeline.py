@@ -4,11 +4,11 @@ the embedded default (``lanemap serve``: API and an in-process worker, SQLite, l
     python benchmarks/segment_pipeline.py [--seconds 60] [--fps 10] [--runs 1]
 
 The segment (urban preset, 480x320) is recorded once under benchmarks/.data/pipeline. The
-script starts the service, uploads the segment over HTTP and follows its status every 0.1 s;
-each stage's time is the time between the status changes it sees (the lane stage ends when
-its progress reaches the last frame). Prints the wall time and each stage's share, and how
-far the stored lane points lie from the world's true lines (the whole chain: detection,
-camera, trajectory and GPS; before any fusion).
+script starts the service, uploads the segment over HTTP and follows its status every 0.1 s
+until it is mapped; each task's time is what the worker logged for it, and the rest of the
+wall time is spent in queues and hand-overs (including the 0.1 s polling). Prints the wall
+time and each stage's share, and how far the stored lane points lie from the world's true
+lines (the whole chain: detection, camera, trajectory and GPS; before any fusion).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -33,7 +34,10 @@ from sim.recorder import SimulationRequest, simulate  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "pipeline"
 LANEMAP = str(Path(sys.executable).parent / "lanemap")
-STAGES = ("upload", "queued", "calibrating", "calibrated", "detecting", "publishing")
+STAGES = (
+    "upload (request to 202)", "calibration.fit_segment", "lanes.detect_segment",
+    "map.fuse_area", "queues and hand-overs",
+)  # fmt: skip
 
 
 def segment(seconds: float, fps: float) -> Path:
@@ -93,9 +97,6 @@ def run_once(folder: Path, port: int) -> tuple[dict[str, float], np.ndarray]:
             st = client.status(seg_id)
             now, status = time.perf_counter(), st["status"]
             marks.setdefault(status, now)
-            p = st["progress"]
-            if status == "detecting" and p["total"] and p["done"] == p["total"]:
-                marks.setdefault("detected", now)
             if status in FINAL:
                 break
             time.sleep(0.1)
@@ -105,15 +106,19 @@ def run_once(folder: Path, port: int) -> tuple[dict[str, float], np.ndarray]:
         client.close()
         server.terminate()
         server.wait(timeout=60)
-    m = marks
+    took = {}
+    for line in (DATA / "serve.log").read_text(errors="replace").splitlines():
+        found = re.search(r"Task ([\w.]+)\[.*\] succeeded in ([\d.]+)s", line)
+        if found:
+            took[found[1]] = float(found[2])
+    total = marks["mapped"] - marks["start"]
     stages = {
-        "upload": m["uploaded"] - m["start"],
-        "queued": m["calibrating"] - m["uploaded"],
-        "calibrating": m["calibrated"] - m["calibrating"],
-        "calibrated": m["detecting"] - m["calibrated"],
-        "detecting": m["detected"] - m["detecting"],
-        "publishing": m["mapped"] - m["detected"],
+        "upload (request to 202)": marks["uploaded"] - marks["start"],
+        "calibration.fit_segment": took["calibration.fit_segment"],
+        "lanes.detect_segment": took["lanes.detect_segment"],
+        "map.fuse_area": took["map.fuse_area"],
     }
+    stages["queues and hand-overs"] = total - sum(stages.values())
     return stages, errors
 
 

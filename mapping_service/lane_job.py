@@ -1,7 +1,8 @@
 """The lane stage of a segment: frames decoded at the configured rate, lanes detected with
-the segment's fitted camera, the pose network's motions chained into a trajectory that is
-laid over the GPS, and each frame's lanes written as observations in WGS84. A rerun replaces
-the segment's observations, so a worker killed half way leaves no duplicates."""
+the segment's fitted camera, the motions between frames (the pose network's, with the GPS's
+course and speed) chained into a trajectory that is laid over the GPS positions, and each
+frame's lanes written as observations in WGS84. A rerun replaces the segment's observations,
+so a worker killed half way leaves no duplicates."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 from geometry.ego_trajectory import chain_motions, geodetic_lane, place_on_gps
 from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
+from geometry.gps_track import GpsTrack
 from geometry.transforms import se3, se3_inverse, so3_exp
 from mapping_service import segment_repository as repo
 from mapping_service.calibration_job import SegmentFailedError
@@ -27,19 +29,33 @@ MAP_TASK = "map.fuse_area"
 BATCH = 16
 
 
-def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, fx: float):
-    """``T_next_from_cam`` between consecutive frames of the chain, from the pose network. Its
-    rotations are rescaled by its own focal length over the fitted one: on a camera it has not
-    learnt, the image moves by about focal x angle, so it reads angles that much off (see
-    ``calibrate_frames``)."""
+def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, t: np.ndarray, track: GpsTrack):
+    """``T_next_from_cam`` between consecutive frames of the chain (at times ``t``): the pose
+    network's rotation and direction of travel, with the turn (about the camera's vertical)
+    from the GPS course and the distance from the GPS speed wherever the track has them.
+
+    The network's own yaw and distance drift too much to chain over a segment: on the 60 s
+    drive of benchmarks/segment_pipeline.py its trajectory, laid over the GPS, was off the true
+    one by 38 m (median; 22 m with its yaw rescaled by the focal lengths), and by 2.4 m (max
+    5.3 m) with the GPS's course and speed, against 2.1 m for the true motions (the receiver's
+    bias)."""
     motions = []
     for s in range(0, len(frames) - 1, BATCH):
         a, b = frames[s : s + BATCH], frames[s + 1 : s + BATCH + 1]
         motions += ctx.estimator().motions(list(a[: len(b)]), list(b))
+    turn = track.turned(t[:-1], t[1:])
+    has_speed = bool(np.isfinite(track.speed_mps).all())
+    dist = track.travelled(t[:-1], t[1:]) if has_speed else np.full(len(motions), np.nan)
     out = []
-    for m in motions:
-        R = so3_exp(m.axis_angle * (m.K[0, 0] / fx))
-        out.append(se3(R, m.T_source_from_target[:3, 3]))
+    for m, left, d in zip(motions, turn, dist):
+        axis_angle = m.axis_angle.copy()
+        if np.isfinite(left):
+            axis_angle[1] = left  # the camera's y axis points down: a left turn is positive
+        step = m.T_source_from_target[:3, 3]
+        norm = float(np.linalg.norm(step))
+        if np.isfinite(d) and norm > 1e-6:
+            step = step * (d / norm)
+        out.append(se3(so3_exp(axis_angle), step))
     return np.stack(out)
 
 
@@ -76,7 +92,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         )
     step = max(1, round(fps / ctx.settings.lane_fps / k))  # chain frames per detected frame
     T_ego_from_cam = se3_inverse(camera.T_cam_from_ego)
-    motions = chain_frame_motions(ctx, frames, camera.K[0, 0])
+    motions = chain_frame_motions(ctx, frames, chain / fps, track)
     T_odom_from_ego = chain_motions(motions, T_ego_from_cam)
     try:
         world = place_on_gps(chain / fps, T_odom_from_ego, track)

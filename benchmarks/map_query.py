@@ -106,6 +106,7 @@ def prepare(backend: str, n: int, postgres: str) -> str:
     else:
         url = f"{postgres.rpartition('/')[0]}/lanemap_bench_{n}"
     if marker.exists():
+        upgrade(url)  # a map built by an older revision is migrated in place
         return url
     t = time.perf_counter()
     if backend == "sqlite":

@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from mapping_service.api_errors import install_error_handlers
 from mapping_service.blob_store import LocalBlobStore
-from mapping_service.database import engine_for, session_factory
+from mapping_service.database import engine_for, session_factory, unit_of_work
 from mapping_service.settings import Settings, get_settings
 from mapping_service.worker_context import CeleryDispatcher, Dispatcher
 
@@ -57,13 +57,8 @@ def state(request: Request) -> ServiceState:
 
 def db_session(request: Request) -> Iterator[Session]:
     """A session per request, committed when the route returns (rolled back if it raises)."""
-    with state(request).sessions() as session:
-        try:
-            yield session
-            session.commit()
-        except BaseException:
-            session.rollback()
-            raise
+    with unit_of_work(state(request).sessions) as session:
+        yield session
 
 
 SessionDep = Annotated[Session, Depends(db_session)]

@@ -130,3 +130,5 @@ class MapLane(Base):
     min_lat: Mapped[float] = mapped_column(Float)
     max_lon: Mapped[float] = mapped_column(Float)
     max_lat: Mapped[float] = mapped_column(Float)
+    #: The whole GeoJSON Feature, written by the database's trigger (never by the ORM).
+    feature: Mapped[str | None] = mapped_column(Text, insert_default=None)

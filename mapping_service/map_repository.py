@@ -4,9 +4,9 @@ SQLite's R*Tree followed by a test of the stored boxes (so SQLite may return a l
 not whose line, touches the query box). Results come in id order after a cursor, so pages
 never overlap.
 
-Each row comes back as its GeoJSON Feature text, written by the database from the stored
-coordinate text (RFC 7946: lon, lat, ellipsoidal height), so the API only joins them: the
-per-lane cost stays in the query."""
+Each row comes back as its stored GeoJSON Feature text (RFC 7946: lon, lat, ellipsoidal
+height), which the database writes whenever the row is written (migration 0002), so the API
+only joins them."""
 
 from __future__ import annotations
 
@@ -14,26 +14,6 @@ from dataclasses import dataclass
 
 from sqlalchemy import text
 from sqlalchemy.orm import Session
-
-#: The Feature of row ``m``, in each dialect's string functions (the same text on both).
-FEATURE_SQL = {
-    "postgresql": (
-        '\'{"type":"Feature","id":\' || m.id || \',"geometry":{"type":"LineString",'
-        '"coordinates":\' || m.coordinates || \'},"properties":{"id":\' || m.id || '
-        "',\"category\":' || m.category || ',\"n_observations\":' || m.n_observations || "
-        "',\"n_contributors\":' || m.n_contributors || ',\"confidence\":' || "
-        'round(m.confidence::numeric, 4) || \',"updated_at":"\' || '
-        "to_char(m.updated_at AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS\"Z\"') || '\"}}'"
-    ),
-    "sqlite": (
-        '\'{"type":"Feature","id":\' || m.id || \',"geometry":{"type":"LineString",'
-        '"coordinates":\' || m.coordinates || \'},"properties":{"id":\' || m.id || '
-        "',\"category\":' || m.category || ',\"n_observations\":' || m.n_observations || "
-        "',\"n_contributors\":' || m.n_contributors || ',\"confidence\":' || "
-        'round(m.confidence, 4) || \',"updated_at":"\' || '
-        "strftime('%Y-%m-%dT%H:%M:%SZ', m.updated_at) || '\"}}'"
-    ),
-}
 
 
 @dataclass(frozen=True)
@@ -70,7 +50,7 @@ def lanes_in_bbox(
         "n": limit,
     }
     dialect = session.get_bind().dialect.name
-    select = f"SELECT m.id, {FEATURE_SQL[dialect]} FROM map_lanes m WHERE "
+    select = "SELECT m.id, m.feature FROM map_lanes m WHERE "
     if dialect == "postgresql":
         where = "ST_Intersects(m.geom, ST_MakeEnvelope(:a, :b, :c, :d, 4326))"
     else:

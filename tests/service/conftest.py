@@ -49,10 +49,14 @@ def database_url(tmp_path_factory):
     yield url
     if admin_url:
         engine_for(url).dispose()
-        admin = create_engine(admin_url.replace("postgresql://", "postgresql+psycopg://", 1))
-        with admin.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
-            c.execute(text(f"DROP DATABASE {url.rpartition('/')[2]} WITH (FORCE)"))
-        admin.dispose()
+        _drop_postgres(admin_url, url)
+
+
+def _drop_postgres(admin_url: str, url: str) -> None:
+    admin = create_engine(admin_url.replace("postgresql://", "postgresql+psycopg://", 1))
+    with admin.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
+        c.execute(text(f"DROP DATABASE IF EXISTS {url.rpartition('/')[2]} WITH (FORCE)"))
+    admin.dispose()
 
 
 @pytest.fixture(scope="session")

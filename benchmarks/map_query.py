@@ -15,6 +15,7 @@ features returned.
 from __future__ import annotations
 
 import argparse
+import http.client
 import json
 import os
 import subprocess
@@ -98,6 +99,26 @@ def fill_postgis(url: str, n: int) -> None:
     engine.dispose()
 
 
+def _revision(url: str) -> str:
+    engine = make_engine(url)
+    with engine.connect() as c:
+        rev = c.execute(text("SELECT version_num FROM alembic_version")).scalar_one()
+    engine.dispose()
+    return rev
+
+
+def migrate_in_place(backend: str, url: str) -> None:
+    """A map built by an older revision is migrated; on PostgreSQL the rewritten rows are
+    then compacted (as an operator would after a migration that rewrites a whole table)."""
+    before = _revision(url)
+    upgrade(url)
+    if backend == "postgis" and _revision(url) != before:
+        engine = make_engine(url)
+        with engine.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
+            c.execute(text("VACUUM FULL ANALYZE map_lanes"))
+        engine.dispose()
+
+
 def prepare(backend: str, n: int, postgres: str) -> str:
     DATA.mkdir(parents=True, exist_ok=True)
     marker = DATA / f"{backend}-{n}.ready"
@@ -106,7 +127,7 @@ def prepare(backend: str, n: int, postgres: str) -> str:
     else:
         url = f"{postgres.rpartition('/')[0]}/lanemap_bench_{n}"
     if marker.exists():
-        upgrade(url)  # a map built by an older revision is migrated in place
+        migrate_in_place(backend, url)
         return url
     t = time.perf_counter()
     if backend == "sqlite":
@@ -156,7 +177,9 @@ def measure(backend: str, url: str, queries: int, port: int) -> list[dict]:
     api = start_api(url, port)
     rows = []
     try:
-        client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=60)
+        # The standard library's client: it reads a body in one call, where httpx's pure
+        # Python parsing would add its own milliseconds to what is measured.
+        client = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
         for side in (1000.0, 5000.0):
             raw, full, counts = [], [], []
             for i, b in enumerate(boxes(side, queries, seed=int(side))):
@@ -167,10 +190,12 @@ def measure(backend: str, url: str, queries: int, port: int) -> list[dict]:
                     raw.append(time.perf_counter() - t)
                 bbox = f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}"
                 t = time.perf_counter()
-                r = client.get("/map/lanes", params={"bbox": bbox, "limit": PAGE})
+                client.request("GET", f"/map/lanes?bbox={bbox}&limit={PAGE}")
+                r = client.getresponse()
+                body = r.read()
                 full.append(time.perf_counter() - t)
-                assert r.status_code == 200, r.text
-                n = len(json.loads(r.content)["features"]) if i < 5 else min(len(found), PAGE)
+                assert r.status == 200, body[:500]
+                n = len(json.loads(body)["features"]) if i < 5 else min(len(found), PAGE)
                 counts.append(n)
             raw_ms, api_ms = np.array(raw) * 1e3, np.array(full) * 1e3
             feats = float(np.median(counts))

@@ -5,11 +5,12 @@ from __future__ import annotations
 from urllib.parse import urlencode
 
 from fastapi import APIRouter, Query, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
 from mapping_service.api_auth import require_contributor
 from mapping_service.api_errors import ApiError
-from mapping_service.app import SessionDep, state
+from mapping_service.app import state
 from mapping_service.map_repository import lanes_in_bbox
 from mapping_service.map_service import (
     collection_json,
@@ -31,23 +32,27 @@ DEFAULT_LIMIT = 100
     "number of observations and contributors, confidence and time of the last update. "
     "Pages of `limit` lanes; follow the `next` link for the rest.",
 )
-def map_lanes(
+async def map_lanes(
     request: Request,
-    session: SessionDep,
     bbox: str | None = Query(None, examples=["5.10,52.08,5.12,52.09"]),
     limit: int = Query(DEFAULT_LIMIT, ge=1),
     next: str | None = Query(None, description="the cursor of a previous page's next link"),
     category: int | None = Query(None, ge=0, le=21, description="an OpenLane category"),
     min_observations: int = Query(1, ge=1),
 ):
-    settings = state(request).settings
-    if settings.map_requires_key:
-        require_contributor(request, session)
-    box = parse_bbox(bbox, settings.max_bbox_area_deg2)
-    if limit > settings.max_page_size:
-        raise ApiError(400, f"limit is at most {settings.max_page_size}", "limit")
+    st = state(request)
+    box = parse_bbox(bbox, st.settings.max_bbox_area_deg2)
+    if limit > st.settings.max_page_size:
+        raise ApiError(400, f"limit is at most {st.settings.max_page_size}", "limit")
     after = parse_cursor(next)
-    rows = lanes_in_bbox(session, box, limit + 1, after, category, min_observations)
+
+    def page():  # the blocking part, in one trip to the thread pool
+        with st.sessions() as session:
+            if st.settings.map_requires_key:
+                require_contributor(request, session)
+            return lanes_in_bbox(session, box, limit + 1, after, category, min_observations)
+
+    rows = await run_in_threadpool(page)
     links = []
     if len(rows) > limit:
         rows = rows[:limit]
@@ -56,4 +61,4 @@ def map_lanes(
         href = f"{request.url.path}?{urlencode(params)}"
         links.append({"rel": "next", "href": href, "type": "application/geo+json"})
     body = collection_json([r.geojson for r in rows], links)
-    return Response(body, media_type="application/geo+json")
+    return Response(body.encode(), media_type="application/geo+json")

@@ -17,6 +17,8 @@ from geometry.gps_track import GpsTrack
 MIN_FRAMES = 2
 #: Frames decoded at upload to show the stream decodes (the worker decodes the rest).
 DECODED_FRAMES = MIN_FRAMES
+#: The end of an indexed video read at upload, seconds.
+TAIL_S = 1.0
 #: The share of the video's duration the GPS track must cover.
 MIN_OVERLAP = 0.5
 
@@ -40,16 +42,37 @@ class VideoInfo:
         return self.frames / self.fps
 
 
+def _indexed_tail_ok(container, stream) -> bool:
+    """Whether the packets of a stream's last ``TAIL_S`` seconds are all in the file, whole,
+    as its index (an MP4's sample table) promises: a truncated or cut file ends early or with
+    a packet the demuxer marks corrupt."""
+    tb, start = float(stream.time_base), stream.start_time or 0
+    frame = 1.0 / float(stream.average_rate) / tb  # one frame, in time-base units
+    container.seek(max(start, start + stream.duration - int(TAIL_S / tb)), stream=stream)
+    last = None
+    for p in container.demux(stream):
+        if p.size == 0 or p.pts is None:
+            continue
+        if p.is_corrupt:
+            return False
+        last = p.pts if last is None else max(last, p.pts)
+    return last is not None and last + 1.5 * frame >= start + stream.duration
+
+
 def probe_video(path: Path) -> VideoInfo:
-    """Reads every packet of the video stream (a truncated or corrupt file fails here) and
-    decodes the first ``DECODED_FRAMES`` frames; the frame count is the count of packets.
-    Decoding all of a long upload would make the request as slow as the lane worker."""
+    """Decodes the first ``DECODED_FRAMES`` frames and makes sure the rest is there: a video
+    with an index (MP4's sample table) must hold the packets of its last seconds, and the
+    index gives the frame count; any other is read packet by packet, and counted. Decoding (or
+    even reading) all of a long upload would make the request as slow as the lane worker."""
     try:
         with av.open(str(path)) as container:
             if not container.streams.video:
                 raise UploadRejectedError("video", "the file has no video stream")
             stream = container.streams.video[0]
             rate = stream.average_rate or stream.guessed_rate
+            if not rate or float(rate) <= 0:
+                raise UploadRejectedError("video", "the video has no frame rate")
+            indexed = bool(stream.frames and stream.duration)
             frames, decoded, size = 0, 0, None
             for packet in container.demux(stream):
                 if packet.size == 0:
@@ -59,6 +82,14 @@ def probe_video(path: Path) -> VideoInfo:
                     for frame in packet.decode():
                         decoded += 1
                         size = (frame.width, frame.height)
+                elif indexed:
+                    break
+            if indexed:
+                if not _indexed_tail_ok(container, stream):
+                    raise UploadRejectedError(
+                        "video", "the file is cut short: its last frames are missing"
+                    )
+                frames = stream.frames
     except UploadRejectedError:
         raise
     except (av.error.FFmpegError, UnicodeDecodeError, ValueError) as err:
@@ -67,8 +98,6 @@ def probe_video(path: Path) -> VideoInfo:
         raise UploadRejectedError(
             "video", f"the video has {frames} frames of which {decoded} decode; at least 2"
         )
-    if not rate or float(rate) <= 0:
-        raise UploadRejectedError("video", "the video has no frame rate")
     return VideoInfo(frames, float(rate), *size)
 
 

@@ -76,3 +76,28 @@ def test_bad_gps_is_rejected_naming_the_gps(simulated, tmp_path, rows, message):
     with pytest.raises(UploadRejectedError, match=message) as err:
         check_track(path, video)
     assert err.value.field == "gps"
+
+
+def test_a_video_with_its_index_first_is_refused_when_cut_short(simulated, tmp_path):
+    """An MP4 written with its index at the start (faststart) still opens when its data is cut
+    off; the check reads its last seconds and finds them missing."""
+    import av
+
+    fast = tmp_path / "fast.mp4"
+    with (
+        av.open(str(simulated.folders[0] / "video.mp4")) as src,
+        av.open(str(fast), "w", format="mp4", options={"movflags": "faststart"}) as out,
+    ):
+        stream = src.streams.video[0]
+        copy = out.add_stream_from_template(stream)
+        for packet in src.demux(stream):
+            if packet.dts is not None:
+                packet.stream = copy
+                out.mux(packet)
+    assert probe_video(fast).frames == 24
+    data = fast.read_bytes()
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(data[: int(len(data) * 0.9)])
+    with pytest.raises(UploadRejectedError, match="cut short") as err:
+        probe_video(cut)
+    assert err.value.field == "video"

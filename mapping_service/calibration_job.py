@@ -10,13 +10,10 @@ from mapping_service.camera_calibration import calibrate_frames
 from mapping_service.database import unit_of_work
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.stages import start_stage
 from mapping_service.worker_context import WorkerContext
 
 LANES_TASK = "lanes.detect_segment"
-
-
-class SegmentFailedError(Exception):
-    """The segment cannot be processed (bad data, not a passing fault): no retry."""
 
 
 def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
@@ -31,8 +28,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
             status = seg.status
         else:
             status = None
-            repo.set_status(s, segment_id, Status.CALIBRATING, 0, max(seg.frames, 1))
-            repo.count_attempt(s, segment_id)
+            start_stage(s, seg, Status.CALIBRATING, seg.frames, ctx.settings.max_attempts)
         video_key, gps_key, recorded_at = seg.video_key, seg.gps_key, seg.recorded_at
         contributor_id, device_id = seg.contributor_id, seg.device_id
     if status is not None:

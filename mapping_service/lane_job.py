@@ -17,12 +17,12 @@ from geometry.gps_files import read_track
 from geometry.gps_track import GpsTrack
 from geometry.transforms import se3, se3_inverse, so3_exp
 from mapping_service import segment_repository as repo
-from mapping_service.calibration_job import SegmentFailedError
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import LaneObservation
 from mapping_service.detect_command import CameraFileError, camera_from_json
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.stages import SegmentFailedError, start_stage
 from mapping_service.worker_context import WorkerContext
 
 MAP_TASK = "map.fuse_area"
@@ -69,8 +69,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         cal = repo.calibration(s, segment_id)
         if cal is None:
             raise SegmentFailedError("the segment has no calibration")
-        repo.set_status(s, segment_id, Status.DETECTING, 0, seg.frames)
-        repo.count_attempt(s, segment_id)
+        start_stage(s, seg, Status.DETECTING, seg.frames, ctx.settings.max_attempts)
         result, video_key, gps_key = dict(cal.result), seg.video_key, seg.gps_key
         seg_fps, n_frames = seg.fps, seg.frames
         owner = (seg.contributor_id, seg.device_id, seg.recorded_at)

@@ -36,6 +36,8 @@ class Settings(BaseSettings):
     lane_detector_factory: str | None = None
     r_z_min: float = 0.03
     task_max_retries: int = 3
+    #: Stage starts (retries and redeliveries included) after which a segment is failed.
+    max_attempts: int = 10
     #: A segment whose status has not moved for this long in a non-final state is re-enqueued.
     stuck_after_s: float = 900.0
 

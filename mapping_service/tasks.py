@@ -9,13 +9,14 @@ import logging
 from datetime import timedelta
 
 from mapping_service import segment_repository as repo
-from mapping_service.calibration_job import SegmentFailedError, run_calibration
+from mapping_service.calibration_job import run_calibration
 from mapping_service.celery_app import celery_app
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import utcnow
 from mapping_service.lane_job import run_lanes
 from mapping_service.segment_service import Status
 from mapping_service.settings import PIPELINE_VERSION
+from mapping_service.stages import SegmentFailedError
 from mapping_service.worker_context import WorkerContext, worker_context
 
 log = logging.getLogger(__name__)

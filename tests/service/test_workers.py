@@ -140,3 +140,15 @@ def test_stuck_segments_are_enqueued_again(service, simulated):
     assert reconcile(service.ctx) == [seg_id]
     assert service.queued("calibration") == [("calibration.fit_segment", [seg_id])]
     assert reconcile(service.ctx) == []  # re-enqueued once per period
+
+
+def test_a_segment_whose_stages_keep_dying_is_given_up(service, simulated):
+    """A worker killed mid-stage gives the message back; after ``max_attempts`` stage starts
+    the segment fails instead of killing worker after worker."""
+    seg_id = upload(service, simulated.folders[0])
+    with service.sessions() as s:
+        repo.get(s, seg_id).attempts = service.settings.max_attempts
+        s.commit()
+    assert run_stage(None, run_calibration, seg_id, service.ctx) == "failed"
+    st = status(service, seg_id)
+    assert st["status"] == "failed" and st["error"].startswith("gave up after 10 attempts")

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geometry.geodesy import LocalENU
-from geometry.gps_track import GpsTrack
+from geometry.gps_track import GpsTrack, moving_average
 from geometry.trajectory_alignment import Alignment, align_to_gps
 from geometry.transforms import rot_z, se3_inverse, transform_points
 
@@ -24,6 +24,37 @@ def chain_motions(T_next_from_cam: np.ndarray, T_ego_from_cam: np.ndarray) -> np
         T_ego_next_from_ego = T_ego_from_cam @ T @ T_cam_from_ego
         poses.append(poses[-1] @ se3_inverse(T_ego_next_from_ego))
     return np.stack(poses)
+
+
+#: Positions are averaged over this long before a heading or distance is taken from them.
+POSITION_WINDOW_S = 2.0
+
+
+def gps_steps(track: GpsTrack, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(turn, distance)`` between consecutive times ``t``: rad turned left and metres
+    driven, from the receiver's course and speed where the track has them, else from its
+    positions averaged over ``POSITION_WINDOW_S`` (each heading is taken afresh from the
+    positions, so its noise does not add up along the segment); nan outside the track."""
+    t = np.asarray(t, dtype=float)
+    turn = track.turned(t[:-1], t[1:])
+    has_speed = bool(np.isfinite(track.speed_mps).all())
+    dist = track.travelled(t[:-1], t[1:]) if has_speed else None
+    if np.isfinite(turn).any() and dist is not None:
+        return turn, dist
+    enu = track.enu(LocalENU(float(track.lat[0]), float(track.lon[0]), 0.0))[:, :2]
+    smooth = np.stack([moving_average(track.t, enu[:, i], POSITION_WINDOW_S) for i in range(2)], 1)
+    inside = (t >= track.t[0]) & (t <= track.t[-1])
+    xy = np.stack([np.interp(t, track.t, smooth[:, i]) for i in range(2)], 1)
+    step = np.diff(xy, axis=0)
+    if dist is None:
+        dist = np.where(inside[:-1] & inside[1:], np.linalg.norm(step, axis=1), np.nan)
+    if not np.isfinite(turn).any():
+        ahead = np.gradient(xy, t, axis=0)
+        heading = np.unwrap(np.arctan2(ahead[:, 1], ahead[:, 0]))  # left (anticlockwise) +
+        slow = np.linalg.norm(ahead, axis=1) < 2.0  # below walking-plus pace: no heading
+        turn = np.diff(heading)
+        turn[~(inside[:-1] & inside[1:]) | slow[:-1] | slow[1:]] = np.nan
+    return turn, dist
 
 
 @dataclass(frozen=True)

@@ -64,7 +64,7 @@ class GpsTrack:
 
     def _smoothed_turn(self, left: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
         t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
-        smooth = _moving_average(self.t, left, COURSE_WINDOW_S)
+        smooth = moving_average(self.t, left, COURSE_WINDOW_S)
         slow = np.where(self.speed_mps < 2.0, np.nan, 0.0)  # nan speeds leave courses alone
 
         def at(ts):
@@ -75,7 +75,7 @@ class GpsTrack:
         return at(t1) - at(t0)
 
 
-def _moving_average(t: np.ndarray, x: np.ndarray, window_s: float) -> np.ndarray:
+def moving_average(t: np.ndarray, x: np.ndarray, window_s: float) -> np.ndarray:
     """The mean of ``x`` over the samples within ``window_s / 2`` of each sample's time (nan
     where the window holds a nan)."""
     lo = np.searchsorted(t, t - window_s / 2, side="left")

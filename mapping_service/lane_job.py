@@ -11,7 +11,7 @@ from datetime import timedelta
 
 import numpy as np
 
-from geometry.ego_trajectory import chain_motions, geodetic_lane, place_on_gps
+from geometry.ego_trajectory import chain_motions, geodetic_lane, gps_steps, place_on_gps
 from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
 from geometry.gps_track import GpsTrack
@@ -32,20 +32,19 @@ BATCH = 16
 def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, t: np.ndarray, track: GpsTrack):
     """``T_next_from_cam`` between consecutive frames of the chain (at times ``t``): the pose
     network's rotation and direction of travel, with the turn (about the camera's vertical)
-    from the GPS course and the distance from the GPS speed wherever the track has them.
+    and the distance from the GPS (``gps_steps``: its course and speed, else its averaged
+    positions) wherever the track covers them.
 
     The network's own yaw and distance drift too much to chain over a segment: on the 60 s
     drive of benchmarks/segment_pipeline.py its trajectory, laid over the GPS, was off the true
     one by 38 m (median; 22 m with its yaw rescaled by the focal lengths), and by 2.4 m (max
-    5.3 m) with the GPS's course and speed, against 2.1 m for the true motions (the receiver's
-    bias)."""
+    5.3 m) with the GPS's course and speed, 2.6 m (max 7.9 m) with its positions alone,
+    against 2.1 m for the true motions (the receiver's bias)."""
     motions = []
     for s in range(0, len(frames) - 1, BATCH):
         a, b = frames[s : s + BATCH], frames[s + 1 : s + BATCH + 1]
         motions += ctx.estimator().motions(list(a[: len(b)]), list(b))
-    turn = track.turned(t[:-1], t[1:])
-    has_speed = bool(np.isfinite(track.speed_mps).all())
-    dist = track.travelled(t[:-1], t[1:]) if has_speed else np.full(len(motions), np.nan)
+    turn, dist = gps_steps(track, t)
     out = []
     for m, left, d in zip(motions, turn, dist):
         axis_angle = m.axis_angle.copy()

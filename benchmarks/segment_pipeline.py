@@ -2,6 +2,7 @@
 the embedded default (``lanemap serve``: API and an in-process worker, SQLite, local blobs).
 
     python benchmarks/segment_pipeline.py [--seconds 60] [--fps 10] [--runs 1]
+        [--positions-only]
 
 The segment (urban preset, 480x320) is recorded once under benchmarks/.data/pipeline. The
 script starts the service, uploads the segment over HTTP and follows its status every 0.1 s
@@ -65,7 +66,15 @@ def placement_m(folder: Path, lanes: dict) -> np.ndarray:
     return np.min([point_to_polyline_distance(pts, ln) for ln in lines], 0)
 
 
-def run_once(folder: Path, port: int) -> tuple[dict[str, float], np.ndarray]:
+def positions_only(folder: Path) -> Path:
+    """The segment's GPS without speed and course (``t,lat,lon,alt``), as many files are."""
+    out = DATA / "gps-positions-only.csv"
+    rows = (folder / "gps.csv").read_text().splitlines()
+    out.write_text("\n".join(",".join(r.split(",")[:4]) for r in rows) + "\n")
+    return out
+
+
+def run_once(folder: Path, port: int, gps: Path) -> tuple[dict[str, float], np.ndarray]:
     data = DATA / "service"
     shutil.rmtree(data, ignore_errors=True)
     env = {**os.environ, "LANEMAP_DATA_DIR": str(data)}
@@ -89,7 +98,7 @@ def run_once(folder: Path, port: int) -> tuple[dict[str, float], np.ndarray]:
         client.wait_ready(120)
         time.sleep(3.0)  # let the worker start consuming
         marks = {"start": time.perf_counter()}
-        r = client.upload(folder / "video.mp4", folder / "gps.csv")
+        r = client.upload(folder / "video.mp4", gps)
         assert r.status_code == 202, r.text
         seg_id = r.json()["id"]
         marks["uploaded"] = time.perf_counter()
@@ -128,9 +137,13 @@ def main() -> int:
     ap.add_argument("--fps", type=float, default=10.0)
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--port", type=int, default=8792)
+    ap.add_argument(
+        "--positions-only", action="store_true", help="upload the GPS without speed and course"
+    )
     args = ap.parse_args()
     folder = segment(args.seconds, args.fps)
-    results = [run_once(folder, args.port) for _ in range(args.runs)]
+    gps = positions_only(folder) if args.positions_only else folder / "gps.csv"
+    results = [run_once(folder, args.port, gps) for _ in range(args.runs)]
     runs, errors = [r[0] for r in results], results[-1][1]
     med = {s: float(np.median([r[s] for r in runs])) for s in STAGES}
     total = sum(med.values())

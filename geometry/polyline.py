@@ -68,16 +68,40 @@ def resample_by_arc_length(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.stack([np.interp(s_new, s, pts[:, d]) for d in range(pts.shape[1])], axis=1)
 
 
-def point_to_polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance ``(N,)`` from each point to the nearest point on the polyline's segments."""
+def _nearest_on_segments(points: np.ndarray, polyline: np.ndarray):
+    """For each point: the index of the polyline's nearest segment, the fraction along it and
+    the distance to it."""
     p = np.asarray(points, dtype=float)[:, None, :]
     line = np.asarray(polyline, dtype=float)
     a, b = line[:-1][None], line[1:][None]
     ab = b - a
     denom = np.maximum((ab * ab).sum(-1), 1e-18)
     t = np.clip(((p - a) * ab).sum(-1) / denom, 0.0, 1.0)
-    nearest = a + t[..., None] * ab
-    return np.sqrt(((p - nearest) ** 2).sum(-1)).min(axis=1)
+    dist = np.sqrt(((p - (a + t[..., None] * ab)) ** 2).sum(-1))
+    k = dist.argmin(axis=1)
+    rows = np.arange(len(k))
+    return k, t[rows, k], dist[rows, k]
+
+
+def point_to_polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance ``(N,)`` from each point to the nearest point on the polyline's segments."""
+    return _nearest_on_segments(points, polyline)[2]
+
+
+def project_onto_polyline(
+    points: np.ndarray, polyline: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(s, d)`` of each 2D point ``(N, 2)``: the arc length along the polyline ``(M, 2)`` of
+    its nearest point, and its signed distance from it, positive to the left of the
+    polyline's direction."""
+    line = np.asarray(polyline, dtype=float)[:, :2]
+    pts = np.asarray(points, dtype=float)[:, :2]
+    k, t, dist = _nearest_on_segments(pts, line)
+    seg = line[1:] - line[:-1]
+    s = arc_length(line)[k] + t * np.linalg.norm(seg[k], axis=1)
+    rel = pts - line[k]
+    side = np.sign(seg[k, 0] * rel[:, 1] - seg[k, 1] * rel[:, 0])
+    return s, np.where(side == 0, 1.0, side) * dist
 
 
 def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:

@@ -45,3 +45,12 @@ def test_distances_golden():
     assert chamfer_distance(a, b) == pytest.approx(1.0)
     c = np.array([[0.0, 0.0], [10.0, 2.0]])
     assert hausdorff_distance(a, c) == pytest.approx(2.0)
+
+
+def test_projection_gives_arc_length_and_signed_side():
+    from geometry.polyline import project_onto_polyline
+
+    line = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])  # east, then north
+    pts = np.array([[3.0, 2.0], [3.0, -1.5], [12.0, 4.0], [9.0, 6.0]])
+    s, d = project_onto_polyline(pts, line)
+    assert np.allclose(s, [3.0, 3.0, 14.0, 16.0]) and np.allclose(d, [2.0, -1.5, -2.0, 1.0])

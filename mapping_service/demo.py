@@ -11,7 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from mapping_service.http_client import LaneMapClient
+from mapping_service.http_client import FINAL, LaneMapClient
 
 #: A town drive with a corner (enough turning for the focal fit), in no training set.
 DEMO_PRESET, DEMO_SEED = "urban", 960
@@ -56,6 +56,8 @@ def run_demo(args: argparse.Namespace) -> int:
         def show(st: dict) -> None:
             """One bar per stage, filled by the stage's frames done."""
             status, p = st["status"], st["progress"]
+            if status in FINAL:
+                return
             if status not in bars:
                 for b in bars.values():
                     b.close()

@@ -3,6 +3,7 @@ the principal point and the mounting, with a verdict on how far to trust them.""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -46,6 +47,21 @@ class SegmentCalibration:
         if self.fx is None:
             return None
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    def at_size(self, width: int, height: int) -> SegmentCalibration:
+        """The same camera for the video at ``width`` x ``height`` (fitted on a resized copy):
+        focal lengths, principal point and pixel residuals scale; angles and metres do not."""
+        sx, sy = width / self.width, height / self.height
+
+        def scale(v, k):
+            return None if v is None else v * k
+
+        interval = self.focal_interval
+        return dataclasses.replace(
+            self, width=width, height=height, fx=scale(self.fx, sx), fy=scale(self.fy, sy),
+            cx=self.cx * sx, cy=self.cy * sy, residual=scale(self.residual, sx),
+            focal_interval=None if interval is None else (interval[0] * sx, interval[1] * sx),
+        )  # fmt: skip
 
     def to_json(self) -> dict:
         K = self.K

@@ -4,6 +4,7 @@ the current pipeline version only has its next stage enqueued again."""
 
 from __future__ import annotations
 
+from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
 from mapping_service import segment_repository as repo
 from mapping_service.camera_calibration import calibrate_frames
@@ -14,6 +15,15 @@ from mapping_service.stages import start_stage
 from mapping_service.worker_context import WorkerContext
 
 LANES_TASK = "lanes.detect_segment"
+#: Widest frames the calibration works on; wider videos are fitted on a resized copy.
+MAX_WIDTH = 960
+
+
+def working_size(width: int, height: int) -> tuple[int, int] | None:
+    """The (W, H) frames are resized to for calibration, or None to keep them."""
+    if width <= MAX_WIDTH:
+        return None
+    return MAX_WIDTH, max(2, round(height * MAX_WIDTH / width))
 
 
 def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
@@ -30,6 +40,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
             status = None
             start_stage(s, seg, Status.CALIBRATING, seg.frames, ctx.settings.max_attempts)
         video_key, gps_key, recorded_at = seg.video_key, seg.gps_key, seg.recorded_at
+        fps, width, height, n_frames = seg.fps, seg.width, seg.height, seg.frames
         contributor_id, device_id = seg.contributor_id, seg.device_id
     if status is not None:
         if status in (Status.CALIBRATED, Status.DETECTING):
@@ -38,23 +49,27 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
 
     from model.inference import read_frames
 
-    frames, fps = read_frames(ctx.store.local_path(video_key))
+    # Bounded memory: only every k-th frame (the pairs still span about 0.1 s), and at most
+    # MAX_WIDTH pixels wide, the fit scaled back to the video's size after.
+    k = pair_offset(fps)
+    small = working_size(width, height)
+    frames, _ = read_frames(ctx.store.local_path(video_key), every=k, size=small)
     track = read_track(ctx.store.local_path(gps_key), recorded_at)
     result, _ = calibrate_frames(
         frames,
-        fps,
+        fps / k,
         ctx.estimator(),
         rz_min=ctx.settings.r_z_min,
         track=track,
         progress=lambda d, t: ctx.progress(segment_id, d, t),
     )
-    data = {**result.to_json(), "camera_source": "segment"}
+    data = {**result.at_size(width, height).to_json(), "camera_source": "segment"}
     with unit_of_work(ctx.sessions) as s:
         if data["fx"] is None and device_id:
             # Too little turning to fit a focal length: the same camera's newest fit stands in.
             other = repo.device_calibration(s, contributor_id, device_id)
             if other is not None:
-                data = {**other.result, "camera_source": "device", "frames_total": len(frames)}
+                data = {**other.result, "camera_source": "device", "frames_total": n_frames}
         repo.save_calibration(s, segment_id, PIPELINE_VERSION, data)
         status = Status.CALIBRATED if data["fx"] is not None else Status.INSUFFICIENT_ROTATION
         error = None
@@ -63,7 +78,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
                 f"no pair of frames turned by r_z_min = {ctx.settings.r_z_min} rad or more "
                 f"(the largest turn was {data['max_abs_rz']:.4f} rad): drive a curve"
             )
-        repo.set_status(s, segment_id, status, len(frames), len(frames), error)
+        repo.set_status(s, segment_id, status, n_frames, n_frames, error)
     if status == Status.CALIBRATED:
         ctx.dispatcher.send(LANES_TASK, segment_id)
     return status

@@ -35,10 +35,12 @@ __all__ = [
 ]
 
 
-def read_frames(path: Path, every: int = 1) -> tuple[np.ndarray, float]:
-    """The frames ``(N, H, W, 3) uint8`` of a video file (every ``every``-th from the first)
-    and its frame rate."""
-    frames, fps, _ = decode_video(Path(path), every=every)
+def read_frames(
+    path: Path, every: int = 1, size: tuple[int, int] | None = None
+) -> tuple[np.ndarray, float]:
+    """The frames ``(N, H, W, 3) uint8`` of a video file (every ``every``-th from the first,
+    resized to ``size`` = (W, H) if given) and its frame rate."""
+    frames, fps, _ = decode_video(Path(path), size=size, every=every)
     return frames, fps
 
 

@@ -79,3 +79,26 @@ def test_a_few_turning_frames_give_low_confidence():
         np.zeros((0, 3)),
     )
     assert cal.verdict is Verdict.LOW_CONFIDENCE and cal.fx is not None
+
+
+def test_a_fit_on_a_resized_copy_scales_back_to_the_video():
+    from calibration.mounting import RobustValue
+    from calibration.segment_calibration import SegmentCalibration, Verdict
+
+    angle = RobustValue(2.0, 0.1, 10)
+    small = SegmentCalibration(
+        Verdict.CALIBRATED, 960, 540, 800.0, 800.0, 480.0, 270.0, 0.03, 20, 40, 0.08, 4.0,
+        (780.0, 820.0), RobustValue(1.4, 0.05, 10), angle, angle, angle,
+    )  # fmt: skip
+    big = small.at_size(1920, 1080)
+    assert (big.width, big.height, big.fx, big.fy, big.cx, big.cy) == (
+        1920,
+        1080,
+        1600,
+        1600,
+        960,
+        540,
+    )
+    assert big.focal_interval == (1560.0, 1640.0) and big.residual == 8.0
+    assert big.camera_height_m == small.camera_height_m and big.pitch_deg == small.pitch_deg
+    assert small.at_size(960, 540) == small

@@ -152,3 +152,13 @@ def test_a_segment_whose_stages_keep_dying_is_given_up(service, simulated):
     assert run_stage(None, run_calibration, seg_id, service.ctx) == "failed"
     st = status(service, seg_id)
     assert st["status"] == "failed" and st["error"].startswith("gave up after 10 attempts")
+
+
+def test_a_wide_video_is_calibrated_on_a_resized_copy_and_reported_at_its_size(service, tmp_path):
+    from sim.recorder import SimulationRequest, simulate
+
+    req = SimulationRequest(tmp_path / "wide", "rural", 7, frames=12, width=1280, height=720)
+    seg_id = upload(service, simulate(req)[0])
+    run_calibration(service.ctx, seg_id)
+    cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
+    assert (cam["width"], cam["height"], cam["cx"], cam["cy"]) == (1280, 720, 640.0, 360.0)

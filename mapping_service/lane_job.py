@@ -17,6 +17,7 @@ from geometry.gps_files import read_track
 from geometry.gps_track import GpsTrack
 from geometry.transforms import se3, se3_inverse, so3_exp
 from mapping_service import segment_repository as repo
+from mapping_service.calibration_job import working_size
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import LaneObservation
 from mapping_service.detect_command import CameraFileError, camera_from_json
@@ -70,7 +71,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
             raise SegmentFailedError("the segment has no calibration")
         start_stage(s, seg, Status.DETECTING, seg.frames, ctx.settings.max_attempts)
         result, video_key, gps_key = dict(cal.result), seg.video_key, seg.gps_key
-        seg_fps, n_frames = seg.fps, seg.frames
+        seg_fps, n_frames, size = seg.fps, seg.frames, (seg.width, seg.height)
         owner = (seg.contributor_id, seg.device_id, seg.recorded_at)
     try:
         camera = camera_from_json(result, "the segment's calibration")
@@ -81,7 +82,13 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
 
     k = pair_offset(seg_fps)
     # Only the chain's frames (every k-th, about 0.1 s apart) are kept in memory.
-    frames, fps = read_frames(ctx.store.local_path(video_key), every=k)
+    small = working_size(*size)  # and no wider than the calibration's frames
+    frames, fps = read_frames(ctx.store.local_path(video_key), every=k, size=small)
+    K = (
+        camera.K
+        if small is None
+        else np.diag([small[0] / size[0], small[1] / size[1], 1.0]) @ camera.K
+    )
     track = read_track(ctx.store.local_path(gps_key), owner[2])
     chain = np.arange(len(frames)) * k  # each kept frame's index in the video
     if len(chain) < 3:
@@ -100,7 +107,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         ) from None
     rows, detected = [], range(0, len(chain), step)
     for c in detected:
-        lanes = ctx.detector().detect(frames[c], camera.K, camera.T_cam_from_ego)
+        lanes = ctx.detector().detect(frames[c], K, camera.T_cam_from_ego)
         for j, lane in enumerate(ln for ln in lanes if len(ln.points) >= 2):
             rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
         ctx.progress(segment_id, chain[c] + 1, n_frames)

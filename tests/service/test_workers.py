@@ -162,3 +162,14 @@ def test_a_wide_video_is_calibrated_on_a_resized_copy_and_reported_at_its_size(s
     run_calibration(service.ctx, seg_id)
     cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
     assert (cam["width"], cam["height"], cam["cx"], cam["cy"]) == (1280, 720, 640.0, 360.0)
+    with service.sessions() as s:  # the lane stage on a focal length given for the test
+        cal = repo.calibration(s, seg_id)
+        cal.result = {**cal.result, "fx": 1000.0, "fy": 1000.0, "verdict": "calibrated"}
+        repo.set_status(s, seg_id, "calibrated")
+        s.commit()
+    seen = []
+    detector = service.ctx.detector()
+    detect = detector.detect
+    detector.detect = lambda image, K, T: seen.append((image.shape, K[0, 0])) or detect(image, K, T)
+    assert run_lanes(service.ctx, seg_id) == "detecting"
+    assert seen and all(shape == (540, 960, 3) and fx == 750.0 for shape, fx in seen)

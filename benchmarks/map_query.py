@@ -25,12 +25,12 @@ from pathlib import Path
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
-import httpx  # noqa: E402
 import numpy as np  # noqa: E402
 from sqlalchemy import text  # noqa: E402
 from sqlalchemy.orm import Session  # noqa: E402
 
 from mapping_service.database import make_engine  # noqa: E402
+from mapping_service.http_client import LaneMapClient  # noqa: E402
 from mapping_service.map_repository import BBox, lanes_in_bbox  # noqa: E402
 from mapping_service.migrations import upgrade  # noqa: E402
 
@@ -163,13 +163,8 @@ def start_api(url: str, port: int) -> subprocess.Popen:
         str(port),
     ]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(200):
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/healthz").status_code == 200:
-                return proc
-        except httpx.HTTPError:
-            time.sleep(0.1)
-    raise RuntimeError("the API did not start")
+    LaneMapClient(f"http://127.0.0.1:{port}").wait_ready(60)
+    return proc
 
 
 def measure(backend: str, url: str, queries: int, port: int) -> list[dict]:

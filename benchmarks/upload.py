@@ -27,8 +27,9 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 import av  # noqa: E402
-import httpx  # noqa: E402
 import numpy as np  # noqa: E402
+
+from mapping_service.http_client import LaneMapClient  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "upload"
 LANEMAP = str(Path(sys.executable).parent / "lanemap")
@@ -107,13 +108,7 @@ def upload_once(video: Path, warmup: Path, port: int, folder: Path) -> tuple[flo
     cmd = [LANEMAP, "serve", "--no-workers", "--port", str(port)]
     api = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=600)
-        for _ in range(300):
-            try:
-                if client.get("/healthz").status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
+        LaneMapClient(f"http://127.0.0.1:{port}").wait_ready(60)
         curl_upload(warmup, port, key)  # the first request opens the database and broker
         before = peak_rss_mb(api.pid)
         dt = curl_upload(video, port, key)

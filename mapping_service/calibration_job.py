@@ -4,26 +4,16 @@ the current pipeline version only has its next stage enqueued again."""
 
 from __future__ import annotations
 
-from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
 from mapping_service import segment_repository as repo
 from mapping_service.camera_calibration import calibrate_frames
 from mapping_service.database import unit_of_work
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
-from mapping_service.stages import start_stage
+from mapping_service.stages import read_working_frames, start_stage
 from mapping_service.worker_context import WorkerContext
 
 LANES_TASK = "lanes.detect_segment"
-#: Widest frames the calibration works on; wider videos are fitted on a resized copy.
-MAX_WIDTH = 960
-
-
-def working_size(width: int, height: int) -> tuple[int, int] | None:
-    """The (W, H) frames are resized to for calibration, or None to keep them."""
-    if width <= MAX_WIDTH:
-        return None
-    return MAX_WIDTH, max(2, round(height * MAX_WIDTH / width))
 
 
 def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
@@ -47,21 +37,17 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
             ctx.dispatcher.send(LANES_TASK, segment_id)
         return status
 
-    from model.inference import read_frames
-
-    # Bounded memory: only every k-th frame (the pairs still span about 0.1 s), and at most
-    # MAX_WIDTH pixels wide, the fit scaled back to the video's size after.
-    k = pair_offset(fps)
-    small = working_size(width, height)
-    frames, _ = read_frames(ctx.store.local_path(video_key), every=k, size=small)
+    # Bounded memory: the fit runs on the working frames and is scaled back to the video.
+    work = read_working_frames(ctx.store.local_path(video_key), fps, width, height)
     track = read_track(ctx.store.local_path(gps_key), recorded_at)
     result, _ = calibrate_frames(
-        frames,
-        fps / k,
+        work.frames,
+        work.fps,
         ctx.estimator(),
         rz_min=ctx.settings.r_z_min,
         track=track,
-        progress=lambda d, t: ctx.progress(segment_id, d, t),
+        # pairs done, shown as frames of the video (the stage's total)
+        progress=lambda d, _: ctx.progress(segment_id, min(d * work.every, n_frames), n_frames),
     )
     data = {**result.at_size(width, height).to_json(), "camera_source": "segment"}
     with unit_of_work(ctx.sessions) as s:

@@ -17,6 +17,7 @@ from sqlalchemy import (
     Integer,
     String,
     Text,
+    TypeDecorator,
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
@@ -24,6 +25,26 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
+
+
+class UtcDateTime(TypeDecorator):
+    """A time stored in UTC and read back aware, on both back ends (SQLite keeps no time
+    zone, so its times would come back naive and not compare with aware ones)."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            raise ValueError(f"a time without a time zone cannot be stored: {value}")
+        return value.astimezone(UTC)
+
+    def process_result_value(self, value: datetime | None, dialect) -> datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
 
 
 class Base(DeclarativeBase):
@@ -38,8 +59,8 @@ class Contributor(Base):
     name: Mapped[str] = mapped_column(String(200))
     key_prefix: Mapped[str] = mapped_column(String(16), unique=True)
     key_sha256: Mapped[str] = mapped_column(String(64))
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    revoked_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(UtcDateTime())
 
 
 class Segment(Base):
@@ -52,13 +73,12 @@ class Segment(Base):
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
     device_id: Mapped[str | None] = mapped_column(String(200))
-    recorded_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    recorded_at: Mapped[datetime | None] = mapped_column(UtcDateTime())
     idempotency_key: Mapped[str | None] = mapped_column(String(200))
     content_sha256: Mapped[str] = mapped_column(String(64))
     video_key: Mapped[str] = mapped_column(String(100))
     video_bytes: Mapped[int] = mapped_column(BigInteger)
     gps_key: Mapped[str] = mapped_column(String(100))
-    gps_suffix: Mapped[str] = mapped_column(String(16))
     frames: Mapped[int] = mapped_column(Integer)
     fps: Mapped[float] = mapped_column(Float)
     width: Mapped[int] = mapped_column(Integer)
@@ -69,8 +89,8 @@ class Segment(Base):
     error: Mapped[str | None] = mapped_column(Text)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     pipeline_version: Mapped[str] = mapped_column(String(16))
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
 
 
 class Calibration(Base):
@@ -81,7 +101,7 @@ class Calibration(Base):
     pipeline_version: Mapped[str] = mapped_column(String(16))
     verdict: Mapped[str] = mapped_column(String(32))
     result: Mapped[dict] = mapped_column(JSON)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
 
 
 class LaneObservation(Base):
@@ -100,7 +120,7 @@ class LaneObservation(Base):
     lane_index: Mapped[int] = mapped_column(Integer)
     contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
     device_id: Mapped[str | None] = mapped_column(String(200))
-    observed_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    observed_at: Mapped[datetime | None] = mapped_column(UtcDateTime())
     t_s: Mapped[float] = mapped_column(Float)  # seconds from the segment's first frame
     category: Mapped[int] = mapped_column(Integer)
     confidence: Mapped[float] = mapped_column(Float)
@@ -120,7 +140,7 @@ class MapLane(Base):
     n_observations: Mapped[int] = mapped_column(Integer)
     n_contributors: Mapped[int] = mapped_column(Integer)
     confidence: Mapped[float] = mapped_column(Float)
-    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
     #: The observation a lane was published from, while the map is observations one to one.
     source_observation_id: Mapped[int | None] = mapped_column(
         ForeignKey("lane_observations.id", ondelete="CASCADE"), unique=True

@@ -12,18 +12,16 @@ from datetime import timedelta
 import numpy as np
 
 from geometry.ego_trajectory import chain_motions, geodetic_lane, gps_steps, place_on_gps
-from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
 from geometry.gps_track import GpsTrack
 from geometry.transforms import se3, se3_inverse, so3_exp
 from mapping_service import segment_repository as repo
-from mapping_service.calibration_job import working_size
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import LaneObservation
 from mapping_service.detect_command import CameraFileError, camera_from_json
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
-from mapping_service.stages import SegmentFailedError, start_stage
+from mapping_service.stages import SegmentFailedError, read_working_frames, start_stage
 from mapping_service.worker_context import WorkerContext
 
 MAP_TASK = "map.fuse_area"
@@ -78,17 +76,8 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
     except CameraFileError as err:
         raise SegmentFailedError(str(err)) from None
 
-    from model.inference import read_frames
-
-    k = pair_offset(seg_fps)
-    # Only the chain's frames (every k-th, about 0.1 s apart) are kept in memory.
-    small = working_size(*size)  # and no wider than the calibration's frames
-    frames, fps = read_frames(ctx.store.local_path(video_key), every=k, size=small)
-    K = (
-        camera.K
-        if small is None
-        else np.diag([small[0] / size[0], small[1] / size[1], 1.0]) @ camera.K
-    )
+    work = read_working_frames(ctx.store.local_path(video_key), seg_fps, *size)
+    frames, fps, k, K = work.frames, seg_fps, work.every, work.K(camera.K)
     track = read_track(ctx.store.local_path(gps_key), owner[2])
     chain = np.arange(len(frames)) * k  # each kept frame's index in the video
     if len(chain) < 3:

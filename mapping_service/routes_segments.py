@@ -15,28 +15,26 @@ from mapping_service.app import ServiceState, SessionDep, state
 from mapping_service.blob_store import BlobTooLargeError
 from mapping_service.map_service import collection_json
 from mapping_service.schemas import ErrorBody, Intrinsics, Progress, SegmentAccepted, SegmentStatus
-from mapping_service.segment_service import Accepted, Status, accept_upload, discard_blob
+from mapping_service.segment_service import Accepted, accept_upload, discard_blob
 from mapping_service.upload_stream import ReceivedUpload, receive_upload
 
 router = APIRouter(tags=["segments"])
 ERRORS = {c: {"model": ErrorBody} for c in (400, 401, 404, 409, 413, 422)}
 MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
-NOT_READY = (Status.UPLOADED, Status.CALIBRATING)
 
 
-def _accept(st: ServiceState, request: Request, upload: ReceivedUpload, key: str | None):
+def _accept(st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: str | None):
     with st.sessions() as session:
-        contributor = require_contributor(request, session)
-        accepted = accept_upload(session, st.store, contributor, upload, key)
+        accepted = accept_upload(session, st.store, contributor_id, upload, key)
         session.commit()  # before the job is queued, so the worker finds the row
     if not accepted.duplicate:
         st.dispatcher.send("calibration.fit_segment", accepted.segment.id)
     return accepted
 
 
-def _check_key(st: ServiceState, request: Request) -> None:
+def _contributor_id(st: ServiceState, request: Request) -> int:
     with st.sessions() as session:
-        require_contributor(request, session)
+        return require_contributor(request, session).id
 
 
 def _discard(st: ServiceState):
@@ -59,7 +57,8 @@ async def upload_segment(
     request: Request, idempotency_key: str | None = Header(None, alias="Idempotency-Key")
 ):
     st = state(request)
-    await run_in_threadpool(_check_key, st, request)  # refuse before reading the body
+    # Who is uploading, asked before the body is read, so a bad key costs no upload.
+    contributor_id = await run_in_threadpool(_contributor_id, st, request)
     limits = {"video": st.settings.max_video_bytes, "gps": st.settings.max_gps_bytes}
     length = request.headers.get("content-length")
     if length and length.isdigit() and int(length) > sum(limits.values()) + MULTIPART_SLACK:
@@ -69,7 +68,9 @@ async def upload_segment(
     upload = await receive_upload(
         request.headers.get("content-type", ""), request.stream(), st.store, limits, _discard(st)
     )
-    accepted: Accepted = await run_in_threadpool(_accept, st, request, upload, idempotency_key)
+    accepted: Accepted = await run_in_threadpool(
+        _accept, st, contributor_id, upload, idempotency_key
+    )
     seg = accepted.segment
     body = SegmentAccepted(
         id=seg.id, status=seg.status, status_url=f"/segments/{seg.id}",

@@ -15,10 +15,6 @@ def get(session: Session, segment_id: str) -> Segment | None:
     return session.get(Segment, segment_id)
 
 
-def get_for_update(session: Session, segment_id: str) -> Segment | None:
-    return session.get(Segment, segment_id, with_for_update=True)
-
-
 def find_by_content(session: Session, contributor_id: int, content_sha256: str) -> Segment | None:
     return session.scalar(
         select(Segment).where(
@@ -65,6 +61,11 @@ def set_progress(session: Session, segment_id: str, done: int, total: int) -> No
         .where(Segment.id == segment_id)
         .values(stage_done=done, stage_total=total, updated_at=utcnow())
     )
+
+
+def touch(session: Session, segment_id: str) -> None:
+    """Marks the segment's row as changed now, leaving its state as it is."""
+    session.execute(update(Segment).where(Segment.id == segment_id).values(updated_at=utcnow()))
 
 
 def count_attempt(session: Session, segment_id: str) -> None:

@@ -10,14 +10,13 @@ import uuid
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from enum import StrEnum
-from pathlib import PurePath
 
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from mapping_service import segment_repository as repo
 from mapping_service.blob_store import BlobStore, StoredBlob
-from mapping_service.db_models import Contributor, Segment
+from mapping_service.db_models import Segment
 from mapping_service.settings import PIPELINE_VERSION
 from mapping_service.upload_checks import UploadRejectedError, check_track, probe_video
 from mapping_service.upload_stream import ReceivedUpload
@@ -67,14 +66,14 @@ def _recorded_at(text: str | None) -> datetime | None:
 def accept_upload(
     session: Session,
     store: BlobStore,
-    contributor: Contributor,
+    contributor_id: int,
     upload: ReceivedUpload,
     idempotency_key: str | None,
 ) -> Accepted:
     """Checks an upload whose blobs are stored, and records it as a segment (not committed).
     Raises ``UploadRejectedError`` or ``IdempotencyConflictError`` after discarding the blobs."""
     try:
-        return _accept(session, store, contributor, upload, idempotency_key)
+        return _accept(session, store, contributor_id, upload, idempotency_key)
     except (UploadRejectedError, IdempotencyConflictError):
         session.rollback()
         for blob in upload.blobs.values():
@@ -82,21 +81,21 @@ def accept_upload(
         raise
 
 
-def _accept(session, store, contributor, upload, idempotency_key) -> Accepted:
+def _accept(session, store, contributor_id, upload, idempotency_key) -> Accepted:
     for name in ("video", "gps"):
         if name not in upload.blobs:
             raise UploadRejectedError(name, "this part of the form is missing")
     video, gps = upload.blobs["video"], upload.blobs["gps"]
     content = hashlib.sha256(f"{video.sha256}:{gps.sha256}".encode()).hexdigest()
     if idempotency_key:
-        earlier = repo.find_by_idempotency_key(session, contributor.id, idempotency_key)
+        earlier = repo.find_by_idempotency_key(session, contributor_id, idempotency_key)
         if earlier is not None:
             if earlier.content_sha256 != content:
                 raise IdempotencyConflictError(
                     "this Idempotency-Key was used for a different upload; use a new key"
                 )
             return Accepted(earlier, duplicate=True)
-    earlier = repo.find_by_content(session, contributor.id, content)
+    earlier = repo.find_by_content(session, contributor_id, content)
     if earlier is not None:
         return Accepted(earlier, duplicate=True)
     recorded_at = _recorded_at(upload.fields.get("recorded_at"))
@@ -104,7 +103,7 @@ def _accept(session, store, contributor, upload, idempotency_key) -> Accepted:
     check_track(store.local_path(gps.key), info, recorded_at)
     segment = Segment(
         id=uuid.uuid4().hex,
-        contributor_id=contributor.id,
+        contributor_id=contributor_id,
         device_id=upload.fields.get("device_id") or None,
         recorded_at=recorded_at,
         idempotency_key=idempotency_key or None,
@@ -112,7 +111,6 @@ def _accept(session, store, contributor, upload, idempotency_key) -> Accepted:
         video_key=video.key,
         video_bytes=video.size,
         gps_key=gps.key,
-        gps_suffix=PurePath(upload.filenames.get("gps", "")).suffix.lower()[:16],
         frames=info.frames,
         fps=info.fps,
         width=info.width,
@@ -128,7 +126,7 @@ def _accept(session, store, contributor, upload, idempotency_key) -> Accepted:
         session.flush()
     except IntegrityError:  # the same upload, accepted by a concurrent request meanwhile
         session.rollback()
-        earlier = repo.find_by_content(session, contributor.id, content)
+        earlier = repo.find_by_content(session, contributor_id, content)
         if earlier is None:
             raise
         return Accepted(earlier, duplicate=True)

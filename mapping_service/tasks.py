@@ -86,7 +86,7 @@ def reconcile(ctx: WorkerContext) -> list[str]:
     with unit_of_work(ctx.sessions) as s:
         stuck = [(seg.id, seg.status) for seg in repo.stuck(s, list(NEXT_TASK), before)]
         for seg_id, _ in stuck:
-            repo.set_progress(s, seg_id, 0, 0)  # touches updated_at: once per period
+            repo.touch(s, seg_id)  # so that it is re-enqueued once per period
     for seg_id, status in stuck:
         ctx.dispatcher.send(NEXT_TASK[Status(status)], seg_id)
     return [seg_id for seg_id, _ in stuck]

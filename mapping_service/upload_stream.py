@@ -21,7 +21,6 @@ MAX_TEXT_BYTES = 1024
 @dataclass
 class ReceivedUpload:
     blobs: dict[str, StoredBlob] = field(default_factory=dict)
-    filenames: dict[str, str] = field(default_factory=dict)
     fields: dict[str, str] = field(default_factory=dict)
 
 
@@ -66,8 +65,6 @@ class _Receiver:
             raise UploadRejectedError(name, "the field is given more than once")
         self._name = name
         if name in FILE_FIELDS:
-            filename = params.get(b"filename", b"").decode("utf-8", "replace")
-            self.upload.filenames[name] = filename
             self._writer = self.store.writer(self.limits[name])
             self.writers.append(self._writer)
         elif name in TEXT_FIELDS:

@@ -45,7 +45,6 @@ def upgrade() -> None:
         sa.Column("video_key", sa.String(100), nullable=False),
         sa.Column("video_bytes", sa.BigInteger, nullable=False),
         sa.Column("gps_key", sa.String(100), nullable=False),
-        sa.Column("gps_suffix", sa.String(16), nullable=False),
         sa.Column("frames", sa.Integer, nullable=False),
         sa.Column("fps", sa.Float, nullable=False),
         sa.Column("width", sa.Integer, nullable=False),

@@ -7,13 +7,12 @@ rolled back, the service's own commits becoming savepoints."""
 from __future__ import annotations
 
 import os
-import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-from sqlalchemy import create_engine, text
+from sqlalchemy import text
 from sqlalchemy.orm import sessionmaker
 
 from mapping_service.api_keys import create_key
@@ -23,40 +22,23 @@ from mapping_service.database import engine_for, make_engine
 from mapping_service.migrations import upgrade
 from mapping_service.settings import Settings
 from mapping_service.worker_context import CeleryDispatcher, WorkerContext
+from tests.service.postgres import drop_database, fresh_database
 
 FAKE_DETECTOR = "tests.service.fake_detector:FakeLaneDetector"
-
-
-def _fresh_postgres(url: str) -> str:
-    """A new database beside the one named in ``url`` (dropped at the end of the session)."""
-    base, _, _ = url.rpartition("/")
-    name = f"lanemap_test_{uuid.uuid4().hex[:8]}"
-    admin = create_engine(url.replace("postgresql://", "postgresql+psycopg://", 1))
-    with admin.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
-        c.execute(text(f"CREATE DATABASE {name}"))
-    admin.dispose()
-    return f"{base}/{name}"
 
 
 @pytest.fixture(scope="session")
 def database_url(tmp_path_factory):
     admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
     if admin_url:
-        url = _fresh_postgres(admin_url)
+        url = fresh_database(admin_url)
     else:
         url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'lanemap.sqlite'}"
     upgrade(url)
     yield url
     if admin_url:
         engine_for(url).dispose()
-        _drop_postgres(admin_url, url)
-
-
-def _drop_postgres(admin_url: str, url: str) -> None:
-    admin = create_engine(admin_url.replace("postgresql://", "postgresql+psycopg://", 1))
-    with admin.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
-        c.execute(text(f"DROP DATABASE IF EXISTS {url.rpartition('/')[2]} WITH (FORCE)"))
-    admin.dispose()
+        drop_database(admin_url, url)
 
 
 @pytest.fixture(scope="session")

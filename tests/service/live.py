@@ -10,10 +10,9 @@ import socket
 import subprocess
 import sys
 import time
-import uuid
 from pathlib import Path
 
-from sqlalchemy import create_engine, text
+from tests.service.postgres import drop_database, fresh_database
 
 REPO = Path(__file__).resolve().parents[2]
 LANEMAP = str(Path(sys.executable).parent / "lanemap")
@@ -25,24 +24,15 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def _admin(url: str):
-    return create_engine(url.replace("postgresql://", "postgresql+psycopg://", 1))
-
-
 class LiveEnvironment:
     """Environment variables for a fresh database, broker and data folder; ``close`` drops
     the database and stops every process still running."""
 
     def __init__(self, tmp: Path, **extra: str):
         admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
-        self.admin_url, self.db_name = admin_url, None
+        self.admin_url = admin_url
         if admin_url:
-            self.db_name = f"lanemap_live_{uuid.uuid4().hex[:8]}"
-            eng = _admin(admin_url)
-            with eng.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
-                c.execute(text(f"CREATE DATABASE {self.db_name}"))
-            eng.dispose()
-            db_url = f"{admin_url.rpartition('/')[0]}/{self.db_name}"
+            db_url = fresh_database(admin_url, "lanemap_live")
         else:
             db_url = f"sqlite:///{tmp / 'live.sqlite'}"
         broker = os.environ.get("LANEMAP_TEST_BROKER_URL")
@@ -91,11 +81,8 @@ class LiveEnvironment:
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
-        if self.db_name:
-            eng = _admin(self.admin_url)
-            with eng.connect().execution_options(isolation_level="AUTOCOMMIT") as c:
-                c.execute(text(f"DROP DATABASE IF EXISTS {self.db_name} WITH (FORCE)"))
-            eng.dispose()
+        if self.admin_url:
+            drop_database(self.admin_url, self.database_url)
 
 
 def wait_for(condition, timeout_s: float, what: str, every_s: float = 0.2):

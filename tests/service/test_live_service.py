@@ -9,8 +9,9 @@ import json
 import signal
 
 import pytest
-from sqlalchemy import create_engine, text
+from sqlalchemy import text
 
+from mapping_service.database import make_engine
 from mapping_service.http_client import LaneMapClient
 from tests.service.conftest import FAKE_DETECTOR
 from tests.service.live import LiveEnvironment, free_port, wait_for
@@ -70,7 +71,7 @@ def test_end_to_end_with_the_real_networks(live, corner):
 
 
 def _segment_row(env: LiveEnvironment, seg_id: str):
-    eng = create_engine(env.database_url.replace("postgresql://", "postgresql+psycopg://", 1))
+    eng = make_engine(env.database_url)
     with eng.connect() as c:
         row = c.execute(
             text("SELECT status, stage_done, stage_total FROM segments WHERE id = :i"),

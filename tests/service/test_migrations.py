@@ -11,12 +11,12 @@ from sqlalchemy import inspect, text
 from alembic import command
 from mapping_service.database import make_engine
 from mapping_service.migrations import alembic_config, upgrade
-from tests.service.conftest import _drop_postgres, _fresh_postgres
+from tests.service.postgres import drop_database, fresh_database
 
 
 def test_up_down_and_up_again_and_the_feature_follows_each_write(tmp_path):
     admin = os.environ.get("LANEMAP_TEST_DATABASE_URL")
-    url = _fresh_postgres(admin) if admin else f"sqlite:///{tmp_path / 'm.sqlite'}"
+    url = fresh_database(admin) if admin else f"sqlite:///{tmp_path / 'm.sqlite'}"
     upgrade(url)
     command.downgrade(alembic_config(url), "base")
     engine = make_engine(url)
@@ -36,7 +36,7 @@ def test_up_down_and_up_again_and_the_feature_follows_each_write(tmp_path):
         feature = json.loads(c.execute(text("SELECT feature FROM map_lanes")).scalar_one())
     engine.dispose()
     if admin:
-        _drop_postgres(admin, url)
+        drop_database(admin, url)
     assert feature["type"] == "Feature" and feature["geometry"]["coordinates"] == coords
     props = feature["properties"]
     assert props["n_observations"] == 4 and props["n_contributors"] == 2 and props["category"] == 3

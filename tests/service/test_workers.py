@@ -173,3 +173,17 @@ def test_a_wide_video_is_calibrated_on_a_resized_copy_and_reported_at_its_size(s
     detector.detect = lambda image, K, T: seen.append((image.shape, K[0, 0])) or detect(image, K, T)
     assert run_lanes(service.ctx, seg_id) == "detecting"
     assert seen and all(shape == (540, 960, 3) and fx == 750.0 for shape, fx in seen)
+
+
+def test_a_gpx_track_in_utc_is_read_from_the_uploads_start_time(service, corner):
+    """The upload's ``recorded_at`` comes back from either database as an aware UTC time,
+    and the worker counts the GPX's UTC times from it."""
+    import json
+
+    started = json.loads((corner / "gps_truth.json").read_text())["recorded_at"]
+    gpx = (corner / "gps.gpx").read_bytes()
+    r = post(service, (corner / "video.mp4").read_bytes(), gpx, recorded_at=started)
+    seg_id = r.json()["id"]
+    with service.sessions() as s:
+        assert repo.get(s, seg_id).recorded_at.utcoffset().total_seconds() == 0
+    assert run_calibration(service.ctx, seg_id) == "calibrated"

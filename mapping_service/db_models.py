@@ -10,6 +10,7 @@ from datetime import UTC, datetime
 from sqlalchemy import (
     JSON,
     BigInteger,
+    Boolean,
     DateTime,
     Float,
     ForeignKey,
@@ -91,6 +92,11 @@ class Segment(Base):
     pipeline_version: Mapped[str] = mapped_column(String(16))
     created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    #: The box its lane observations cover (set with them), for finding overlapping segments.
+    min_lon: Mapped[float | None] = mapped_column(Float)
+    min_lat: Mapped[float | None] = mapped_column(Float)
+    max_lon: Mapped[float | None] = mapped_column(Float)
+    max_lat: Mapped[float | None] = mapped_column(Float)
 
 
 class Calibration(Base):
@@ -132,19 +138,22 @@ class LaneObservation(Base):
 
 
 class MapLane(Base):
-    """A lane of the published map."""
+    """A lane of the map, fused from the segments in ``map_lane_sources``; readers see it once
+    it is ``published`` (seen by enough traversals and devices), a candidate until then."""
 
     __tablename__ = "map_lanes"
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     category: Mapped[int] = mapped_column(Integer, index=True)
-    n_observations: Mapped[int] = mapped_column(Integer)
+    n_observations: Mapped[int] = mapped_column(Integer)  # traversals that saw it
+    n_detections: Mapped[int] = mapped_column(Integer, default=1)  # frames, all traversals
     n_contributors: Mapped[int] = mapped_column(Integer)
+    n_devices: Mapped[int] = mapped_column(Integer, default=1)
+    sigma_m: Mapped[float | None] = mapped_column(Float)
     confidence: Mapped[float] = mapped_column(Float)
+    first_seen: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    last_seen: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    published: Mapped[bool] = mapped_column(Boolean, default=False, index=True)
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
-    #: The observation a lane was published from, while the map is observations one to one.
-    source_observation_id: Mapped[int | None] = mapped_column(
-        ForeignKey("lane_observations.id", ondelete="CASCADE"), unique=True
-    )
     coordinates: Mapped[str] = mapped_column(Text)
     min_lon: Mapped[float] = mapped_column(Float)
     min_lat: Mapped[float] = mapped_column(Float)
@@ -152,3 +161,13 @@ class MapLane(Base):
     max_lat: Mapped[float] = mapped_column(Float)
     #: The whole GeoJSON Feature, written by the database's trigger (never by the ORM).
     feature: Mapped[str | None] = mapped_column(Text, insert_default=None)
+
+
+class MapLaneSource(Base):
+    """A segment whose observations went into a map lane."""
+
+    __tablename__ = "map_lane_sources"
+    map_lane_id: Mapped[int] = mapped_column(
+        ForeignKey("map_lanes.id", ondelete="CASCADE"), primary_key=True
+    )
+    segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), primary_key=True, index=True)

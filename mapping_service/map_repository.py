@@ -59,7 +59,7 @@ def lanes_in_bbox(
             "AND min_lat <= :d AND max_lat >= :b) AND m.min_lon <= :c AND m.max_lon >= :a "
             "AND m.min_lat <= :d AND m.max_lat >= :b"
         )
-    where += " AND m.id > :after AND m.n_observations >= :min_obs"
+    where += " AND m.published AND m.id > :after AND m.n_observations >= :min_obs"
     if category is not None:
         where += " AND m.category = :category"
     sql = select + where + " ORDER BY m.id LIMIT :n"

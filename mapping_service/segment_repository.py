@@ -8,7 +8,7 @@ from datetime import datetime
 from sqlalchemy import delete, func, or_, select, update
 from sqlalchemy.orm import Session
 
-from mapping_service.db_models import Calibration, LaneObservation, MapLane, Segment, utcnow
+from mapping_service.db_models import Calibration, LaneObservation, Segment, utcnow
 
 
 def get(session: Session, segment_id: str) -> Segment | None:
@@ -114,14 +114,18 @@ def device_calibration(session: Session, contributor_id: int, device_id: str) ->
 def replace_observations(
     session: Session, segment_id: str, version: str, rows: list[LaneObservation]
 ) -> None:
-    """The segment's observations of ``version`` become ``rows``: a rerun replaces, never adds
-    (the map lanes published from the old ones go with them)."""
+    """The segment's observations of ``version`` become ``rows`` (a rerun replaces, never
+    adds), and the segment's box the box they cover."""
     session.execute(
         delete(LaneObservation).where(
             LaneObservation.segment_id == segment_id, LaneObservation.pipeline_version == version
         )
     )
     session.add_all(rows)
+    seg = session.get(Segment, segment_id)
+    if seg is not None and rows:
+        seg.min_lon, seg.min_lat = min(r.min_lon for r in rows), min(r.min_lat for r in rows)
+        seg.max_lon, seg.max_lat = max(r.max_lon for r in rows), max(r.max_lat for r in rows)
 
 
 def observations(session: Session, segment_id: str) -> list[LaneObservation]:
@@ -132,36 +136,3 @@ def observations(session: Session, segment_id: str) -> list[LaneObservation]:
             .order_by(LaneObservation.frame_index, LaneObservation.lane_index)
         )
     )
-
-
-def publish_one_to_one(session: Session, segment_id: str, version: str) -> int:
-    """Each observation of the segment not yet on the map becomes a map lane; returns how many
-    were added. (Stands in for fusion until fusion lands.)"""
-    published = select(MapLane.source_observation_id).where(
-        MapLane.source_observation_id.is_not(None)
-    )
-    fresh = session.scalars(
-        select(LaneObservation).where(
-            LaneObservation.segment_id == segment_id,
-            LaneObservation.pipeline_version == version,
-            LaneObservation.id.not_in(published),
-        )
-    ).all()
-    now = utcnow()
-    session.add_all(
-        MapLane(
-            category=o.category,
-            n_observations=1,
-            n_contributors=1,
-            confidence=o.confidence,
-            updated_at=now,
-            source_observation_id=o.id,
-            coordinates=o.coordinates,
-            min_lon=o.min_lon,
-            min_lat=o.min_lat,
-            max_lon=o.max_lon,
-            max_lat=o.max_lat,
-        )
-        for o in fresh
-    )
-    return len(fresh)

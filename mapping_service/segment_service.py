@@ -30,9 +30,10 @@ class Status(StrEnum):
     MAPPED = "mapped"
     FAILED = "failed"
     INSUFFICIENT_ROTATION = "insufficient_rotation"
+    DELETED = "deleted"  # its contributor's data was deleted
 
 
-FINAL = (Status.MAPPED, Status.FAILED, Status.INSUFFICIENT_ROTATION)
+FINAL = (Status.MAPPED, Status.FAILED, Status.INSUFFICIENT_ROTATION, Status.DELETED)
 
 
 class IdempotencyConflictError(ValueError):

@@ -40,6 +40,10 @@ class Settings(BaseSettings):
     max_attempts: int = 10
     #: A segment whose status has not moved for this long in a non-final state is re-enqueued.
     stuck_after_s: float = 900.0
+    #: A fused lane is published once this many traversals from this many devices saw it;
+    #: until then it is a candidate that readers do not see.
+    publish_min_traversals: int = 3
+    publish_min_devices: int = 2
 
     @property
     def resolved_database_url(self) -> str:

@@ -14,8 +14,8 @@ from mapping_service.celery_app import celery_app
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import utcnow
 from mapping_service.lane_job import run_lanes
+from mapping_service.map_fusion_job import run_fusion
 from mapping_service.segment_service import Status
-from mapping_service.settings import PIPELINE_VERSION
 from mapping_service.stages import SegmentFailedError
 from mapping_service.worker_context import WorkerContext, worker_context
 
@@ -62,22 +62,9 @@ def detect_segment(self, segment_id: str) -> str:
     return run_stage(self, run_lanes, segment_id)
 
 
-def publish(ctx: WorkerContext, segment_id: str) -> str:
-    """Until fusion lands, the segment's observations become map lanes one to one."""
-    with unit_of_work(ctx.sessions) as s:
-        seg = repo.get(s, segment_id)
-        if seg is None:
-            return "missing"
-        if seg.status != Status.DETECTING:
-            return seg.status
-        repo.publish_one_to_one(s, segment_id, PIPELINE_VERSION)
-        repo.set_status(s, segment_id, Status.MAPPED, seg.stage_total, seg.stage_total)
-    return Status.MAPPED
-
-
 @celery_app.task(name="map.fuse_area", bind=True, max_retries=None)
 def fuse_area(self, segment_id: str) -> str:
-    return run_stage(self, publish, segment_id)
+    return run_stage(self, run_fusion, segment_id)
 
 
 def reconcile(ctx: WorkerContext) -> list[str]:

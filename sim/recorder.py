@@ -40,6 +40,11 @@ class SimulationRequest:
     supersample: int = 1
     depth: bool = False
     distortion: bool = False  # give the dashcams radial (barrel) lens distortion
+    #: Where the traversals drive: None draws a start anywhere on the road per segment; a
+    #: station (m) makes every segment cover the same stretch, ``[start_station,
+    #: start_station + stretch_m]``, in either direction (many cars on one street).
+    start_station: float | None = None
+    stretch_m: float = 300.0
 
 
 @dataclass(frozen=True)
@@ -71,9 +76,11 @@ def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
     for k in range(req.segments):
         rng = np.random.default_rng(np.random.SeedSequence([req.seed, 0x5E6, k]))
         direction = int(rng.choice([-1, 1]))
-        lo, hi = 10.0, length - travel - VIEW_RANGE - 10.0
-        start = rng.uniform(lo, hi)
-        s_start = start if direction > 0 else length - start
+        if req.start_station is None:
+            start = rng.uniform(10.0, length - travel - VIEW_RANGE - 10.0)
+            s_start = start if direction > 0 else length - start
+        else:
+            s_start = _stretch_start(req, rng, direction, length)
         traj = generate_trajectory(rng, world, duration + 1.0, direction, s_start)
         plans.append(
             SegmentPlan(
@@ -87,6 +94,17 @@ def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
             )
         )
     return plans
+
+
+def _stretch_start(req: SimulationRequest, rng, direction: int, length: float) -> float:
+    """A start a little before the stretch, at its near end for the direction driven."""
+    lo, hi = req.start_station, req.start_station + req.stretch_m
+    if lo < VIEW_RANGE or hi > length - VIEW_RANGE:
+        raise ValueError(
+            f"the stretch {lo:.0f}-{hi:.0f} m does not fit on the {length:.0f} m road with "
+            f"{VIEW_RANGE:.0f} m to see beyond either end"
+        )
+    return lo - rng.uniform(0.0, 10.0) if direction > 0 else hi + rng.uniform(0.0, 10.0)
 
 
 _state: dict = {}

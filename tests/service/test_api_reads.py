@@ -58,7 +58,7 @@ def _lane(lon0: float, lat0: float, category=1, n_obs=1) -> MapLane:
     coords = [[lon0 + 0.0001 * i, lat0, 10.0] for i in range(5)]
     lons, lats = [c[0] for c in coords], [c[1] for c in coords]
     return MapLane(
-        category=category, n_observations=n_obs, n_contributors=1, confidence=0.8,
+        category=category, n_observations=n_obs, n_contributors=1, confidence=0.8, published=True,
         coordinates=json.dumps(coords), min_lon=min(lons), min_lat=min(lats),
         max_lon=max(lons), max_lat=max(lats),
     )  # fmt: skip
@@ -99,8 +99,13 @@ def test_a_box_returns_the_lanes_inside_as_rfc7946_geojson(service, grid):
         "id",
         "category",
         "n_observations",
+        "n_detections",
         "n_contributors",
+        "n_devices",
+        "sigma_m",
         "confidence",
+        "first_seen",
+        "last_seen",
         "updated_at",
     }
 

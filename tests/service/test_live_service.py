@@ -43,7 +43,8 @@ def _api(env: LiveEnvironment) -> LaneMapClient:
 
 
 def test_end_to_end_with_the_real_networks(live, corner):
-    env = live()
+    # One traversal publishes nothing by default; here one is enough to find it on the map.
+    env = live(LANEMAP_PUBLISH_MIN_TRAVERSALS="1", LANEMAP_PUBLISH_MIN_DEVICES="1")
     env.run("migrate")
     client = _api(env)
     env.start("calibration-worker", "worker", "--queues", "calibration")
@@ -66,7 +67,8 @@ def test_end_to_end_with_the_real_networks(live, corner):
     lats, lons = [float(r[1]) for r in track], [float(r[2]) for r in track]
     box = f"{min(lons) - 0.001},{min(lats) - 0.001},{max(lons) + 0.001},{max(lats) + 0.001}"
     found = client.http.get("/map/lanes", params={"bbox": box, "limit": 1000}).json()
-    assert len(found["features"]) == len(own)
+    # Fused: each line followed through the frames that saw it is one lane.
+    assert 0 < len(found["features"]) < len(own)
     client.close()
 
 

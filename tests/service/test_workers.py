@@ -13,7 +13,8 @@ from mapping_service import segment_repository as repo
 from mapping_service.calibration_job import run_calibration
 from mapping_service.db_models import utcnow
 from mapping_service.lane_job import run_lanes
-from mapping_service.tasks import publish, reconcile, run_stage
+from mapping_service.map_fusion_job import run_fusion
+from mapping_service.tasks import reconcile, run_stage
 from tests.service.conftest import row_count
 from tests.service.test_api_upload import post
 
@@ -54,8 +55,11 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     n = row_count(service, "lane_observations")
     detected = len(range(0, 60, 5))  # 10 fps, 2 detected frames per second
     assert n == 2 * detected and service.ctx.detector().calls == detected
-    assert publish(service.ctx, seg_id) == "mapped"
-    assert row_count(service, "map_lanes") == n
+    assert run_fusion(service.ctx, seg_id) == "mapped"
+    # Frames that agree are joined into one lane (the fake's lines are straight in every
+    # frame, so through the corner successive frames disagree): fewer lanes than detections,
+    # and candidates only, since one traversal by one device publishes nothing.
+    assert 0 < row_count(service, "map_lanes") < n
     assert status(service, seg_id)["status"] == "mapped"
 
     lanes = service.client.get(f"/segments/{seg_id}/lanes", headers=service.auth()).json()
@@ -63,7 +67,7 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     lon, lat, _ = lanes["features"][0]["geometry"]["coordinates"][0]
     box = f"{lon - 0.002},{lat - 0.002},{lon + 0.002},{lat + 0.002}"
     found = service.client.get("/map/lanes", params={"bbox": box, "limit": 1000}).json()["features"]
-    assert 0 < len(found) <= n
+    assert found == []
 
 
 def test_rerunning_a_stage_replaces_its_results(service, calibrated):
@@ -75,9 +79,15 @@ def test_rerunning_a_stage_replaces_its_results(service, calibrated):
     run_lanes(service.ctx, calibrated)
     again = [o.coordinates for o in repo.observations(service.sessions(), calibrated)]
     assert again == first
-    publish(service.ctx, calibrated)
-    publish(service.ctx, calibrated)
-    assert row_count(service, "map_lanes") == len(first)
+    assert run_fusion(service.ctx, calibrated) == "mapped"
+    lanes = row_count(service, "map_lanes")
+    with service.sessions() as s:  # died after fusing, before the status was written
+        repo.set_status(s, calibrated, "detecting")
+        s.commit()
+    assert run_fusion(service.ctx, calibrated) == "mapped"
+    assert row_count(service, "map_lanes") == lanes
+    assert run_fusion(service.ctx, calibrated) == "mapped"  # mapped already: nothing to do
+    assert row_count(service, "map_lanes") == lanes
 
 
 def test_a_calibrated_segment_is_not_calibrated_again(service, calibrated):

@@ -1,0 +1,193 @@
+"""Fusion of many traversals into one set of lane lines (pure: no database, ENU metres in and
+out). Each traversal's frames are first chained into its own lines (``traversal_lines``).
+The map is then seeded traversal by traversal, longest first: each is shifted onto the map
+so far (``traversal_offsets``), its lines join the map line they run along or start new
+ones. Offsets and map lines are then alternately re-estimated (offsets with their weighted
+mean held at zero: with no surveyed reference, the fleet's average position is the best
+estimate of where the road is), the lines re-associated once with the settled offsets, and
+lines that turned out to be one merged. Every order in the algorithm is set by the data
+(lengths, segment ids), never by arrival, so the same traversals give the same map."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from geometry.station_frame import StationFrame
+from mapping_service.fusion_model import (
+    FusedLane,
+    FusionConfig,
+    FusionResult,
+    Traversal,
+    TraversalLine,
+)
+from mapping_service.line_fusion import StationMean, matches, station_mean
+from mapping_service.traversal_lines import traversal_lines
+from mapping_service.traversal_offsets import MapPoints, refine_offset, search_offset
+
+#: A traversal line's support is capped here, so that every traversal counts about once.
+SUPPORT_CAP = 2.0
+#: Map lines closer than this (m) along a common stretch are one line.
+DUPLICATE_M = 0.5
+
+
+@dataclass
+class _MapLine:
+    members: list[tuple[Traversal, TraversalLine]]
+    pieces: list[StationMean]
+    frame: StationFrame
+
+
+def _shifted(line: TraversalLine, offset: np.ndarray) -> np.ndarray:
+    return line.points + np.array([offset[0], offset[1], 0.0])
+
+
+def _refit(m: _MapLine, offsets: dict[str, np.ndarray], cfg: FusionConfig) -> None:
+    members = [
+        (_shifted(ln, offsets[t.segment_id]), t.weight * np.minimum(ln.support, SUPPORT_CAP))
+        for t, ln in m.members
+    ]
+    m.pieces = station_mean(m.frame, members, cfg.station_m, cfg.huber_m, cfg.max_gap_m)
+    if m.pieces:
+        m.frame = StationFrame(max(m.pieces, key=lambda p: len(p.points)).points)
+
+
+def _new_line(t: Traversal, line: TraversalLine, offset: np.ndarray) -> _MapLine:
+    pts = _shifted(line, offset)
+    return _MapLine([(t, line)], [StationMean(pts, line.support, np.full(len(pts), np.nan))],
+                    StationFrame(pts))  # fmt: skip
+
+
+def _points(lines: list[TraversalLine]) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.concatenate([ln.points[:, :2] for ln in lines])
+    return pts, np.concatenate([np.minimum(ln.support, SUPPORT_CAP) for ln in lines])
+
+
+def _shared(map_lines: list[_MapLine]) -> MapPoints | None:
+    """The map lines more than one traversal saw (all of them while there are none)."""
+    shared = [p.points for m in map_lines if len(m.members) > 1 for p in m.pieces]
+    return MapPoints.of(shared or [p.points for m in map_lines for p in m.pieces])
+
+
+def _associate(order, lines, offsets, cfg: FusionConfig, prior=None) -> list[_MapLine]:
+    """Map lines built traversal by traversal. Each traversal's offset is searched for
+    against ``prior`` (an earlier map) when given, else against the map built so far."""
+    map_lines: list[_MapLine] = []
+    for t in order:
+        own = sorted(lines[t.segment_id], key=lambda ln: -len(ln.points))
+        if not own:
+            continue
+        ref = prior if prior is not None else _shared(map_lines) if map_lines else None
+        if ref is not None:
+            offsets[t.segment_id] = search_offset(*_points(own), ref, cfg)
+        o = offsets[t.segment_id]
+        for line in own:
+            pts = _shifted(line, o)
+            best, lateral = None, np.inf
+            for m in map_lines:
+                ov = matches(m.frame, pts, cfg.map_match_m, cfg.match_heading_deg,
+                             cfg.match_overlap_m)  # fmt: skip
+                if ov is not None and ov.lateral_m < lateral:
+                    best, lateral = m, ov.lateral_m
+            if best is None:
+                map_lines.append(_new_line(t, line, o))
+            else:
+                best.members.append((t, line))
+                _refit(best, offsets, cfg)
+    return map_lines
+
+
+def _settle(order, lines, offsets, map_lines, cfg: FusionConfig, rounds: int) -> None:
+    """Alternates: every offset against the current map, the offsets' mean to zero, the map
+    lines re-averaged with them."""
+    for _ in range(rounds):
+        ref = _shared(map_lines)
+        if ref is None:
+            return
+        weights = {}
+        for t in order:
+            own = lines[t.segment_id]
+            if own:
+                pts, w = _points(own)
+                offsets[t.segment_id] = refine_offset(pts, w, ref, cfg, offsets[t.segment_id])
+                weights[t.segment_id] = t.weight * float(w.sum())
+        total = sum(weights.values())
+        if total > 0:
+            mean = sum(weights[k] * offsets[k] for k in weights) / total
+            for k in weights:
+                offsets[k] = offsets[k] - mean
+        for m in map_lines:
+            _refit(m, offsets, cfg)
+
+
+def _merge_duplicates(map_lines: list[_MapLine], offsets, cfg: FusionConfig) -> list[_MapLine]:
+    merged = True
+    while merged:
+        merged = False
+        for i, a in enumerate(map_lines):
+            for b in map_lines[i + 1 :]:
+                if b.pieces and matches(a.frame, b.frame.dense, DUPLICATE_M,
+                                        cfg.match_heading_deg, cfg.match_overlap_m):  # fmt: skip
+                    a.members += b.members
+                    _refit(a, offsets, cfg)
+                    map_lines.remove(b)
+                    merged = True
+                    break
+            if merged:
+                break
+    return map_lines
+
+
+def fuse(traversals: list[Traversal], cfg: FusionConfig | None = None) -> FusionResult:
+    cfg = cfg or FusionConfig()
+    by_id = sorted(traversals, key=lambda t: t.segment_id)
+    lines = {t.segment_id: traversal_lines(t, cfg) for t in by_id}
+    length = {k: round(sum(len(ln.points) for ln in v), 1) for k, v in lines.items()}
+    order = sorted(by_id, key=lambda t: (-length[t.segment_id], t.segment_id))
+    offsets = {t.segment_id: np.zeros(2) for t in order}
+    map_lines = _associate(order, lines, offsets, cfg)
+    _settle(order, lines, offsets, map_lines, cfg, cfg.rounds)
+    # Once more from the settled map: a traversal placed a lane off while the map was young
+    # finds its place now, and the lines are grouped again with the settled offsets.
+    map_lines = _associate(order, lines, offsets, cfg, prior=_shared(map_lines))
+    _settle(order, lines, offsets, map_lines, cfg, cfg.rounds)
+    map_lines = _merge_duplicates(map_lines, offsets, cfg)
+    lanes = [lane for m in map_lines for lane in _summaries(m, offsets, cfg)]
+    return FusionResult(lanes, offsets)
+
+
+def _summaries(m: _MapLine, offsets, cfg: FusionConfig) -> list[FusedLane]:
+    out = []
+    for piece in m.pieces:
+        frame = StationFrame(piece.points)
+        near = [
+            (t, ln) for t, ln in m.members
+            if matches(frame, _shifted(ln, offsets[t.segment_id]), cfg.map_match_m,
+                       cfg.match_heading_deg, cfg.match_overlap_m)
+        ]  # fmt: skip
+        if not near:
+            continue
+        trav = {t.segment_id: t for t, _ in near}
+        votes: Counter = Counter()
+        for t, ln in near:
+            votes[ln.category] += t.weight * len(ln.points)
+        n = len(trav)
+        spread = piece.spread[np.isfinite(piece.spread)]
+        out.append(
+            FusedLane(
+                points=piece.points,
+                category=min(votes, key=lambda c: (-votes[c], c)),
+                n_observations=n,
+                n_detections=sum(ln.n_detections for _, ln in near),
+                n_contributors=len({t.contributor_id for t in trav.values()}),
+                n_devices=len({t.device_id for t in trav.values()}),
+                sigma_m=float(np.median(spread)) if len(spread) else float("nan"),
+                confidence=float(np.mean([ln.confidence for _, ln in near])) * n / (n + 1),
+                first_seen=min(t.seen_at for t in trav.values()),
+                last_seen=max(t.seen_at for t in trav.values()),
+                segment_ids=tuple(sorted(trav)),
+            )
+        )
+    return out

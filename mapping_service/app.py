@@ -30,6 +30,7 @@ class ServiceState:
 
 
 def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None = None) -> FastAPI:
+    from mapping_service.routes_contributors import router as contributors
     from mapping_service.routes_health import router as health
     from mapping_service.routes_map import router as map_router
     from mapping_service.routes_segments import router as segments
@@ -46,7 +47,7 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
         settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher
     )
     install_error_handlers(app)
-    for router in (segments, map_router, health):
+    for router in (segments, map_router, contributors, health):
         app.include_router(router)
     return app
 

@@ -17,6 +17,7 @@ ROUTES = {
     "calibration.fit_segment": {"queue": "calibration"},
     "lanes.detect_segment": {"queue": "lanes"},
     "map.fuse_area": {"queue": "map"},
+    "map.refuse_area": {"queue": "map"},
     "segments.reconcile": {"queue": "calibration"},
 }
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import httpx
 
-FINAL = ("mapped", "failed", "insufficient_rotation")
+FINAL = ("mapped", "failed", "insufficient_rotation", "deleted")
 
 
 class LaneMapClient:

@@ -39,6 +39,17 @@ def run_fusion(ctx: WorkerContext, segment_id: str) -> str:
     return Status.MAPPED
 
 
+def refuse_from(ctx: WorkerContext, segment_id: str) -> int:
+    """Fuses again the area of a mapped segment (after others there were deleted); returns
+    the lanes written, or -1 where the segment is no longer mapped."""
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id)
+        if seg is None or seg.status != Status.MAPPED:
+            return -1
+        fusion_repo.lock(s)
+        return refuse(s, [seg], ctx.settings)
+
+
 def refuse(session: Session, seeds: list[Segment], settings: Settings, gone=()) -> int:
     """Fuses again the area of ``seeds`` (and of everything mapped that overlaps it); the
     lanes made from segments ``gone`` are dropped with it. Returns the lanes written."""

@@ -36,6 +36,7 @@ class SegmentStatus(BaseModel):
         "mapped",
         "failed",
         "insufficient_rotation",
+        "deleted",
     ]
     progress: Progress
     device_id: str | None
@@ -86,6 +87,13 @@ class FeatureCollection(BaseModel):
     features: list[Feature]
     numberReturned: int | None = None  # noqa: N815 (OGC API Features' name)
     links: list[dict[str, str]] = []
+
+
+class DataDeleted(BaseModel):
+    segments: int = Field(examples=[12], description="segments deleted")
+    observations: int = Field(examples=[4210], description="lane observations deleted")
+    map_lanes: int = Field(examples=[9], description="map lanes removed with them")
+    refusing: int = Field(examples=[2], description="areas being fused again without them")
 
 
 class Health(BaseModel):

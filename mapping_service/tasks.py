@@ -14,7 +14,7 @@ from mapping_service.celery_app import celery_app
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import utcnow
 from mapping_service.lane_job import run_lanes
-from mapping_service.map_fusion_job import run_fusion
+from mapping_service.map_fusion_job import refuse_from, run_fusion
 from mapping_service.segment_service import Status
 from mapping_service.stages import SegmentFailedError
 from mapping_service.worker_context import WorkerContext, worker_context
@@ -65,6 +65,16 @@ def detect_segment(self, segment_id: str) -> str:
 @celery_app.task(name="map.fuse_area", bind=True, max_retries=None)
 def fuse_area(self, segment_id: str) -> str:
     return run_stage(self, run_fusion, segment_id)
+
+
+@celery_app.task(
+    name="map.refuse_area", bind=True, autoretry_for=(Exception,), retry_backoff=RETRY_BASE_S,
+    max_retries=5,
+)  # fmt: skip
+def refuse_area(self, segment_id: str) -> int:
+    """Fuses a mapped segment's area again (its neighbours' data was deleted); faults are
+    retried with backoff (the segment itself stays mapped either way)."""
+    return refuse_from(worker_context(), segment_id)
 
 
 def reconcile(ctx: WorkerContext) -> list[str]:

@@ -1,0 +1,151 @@
+"""Fusion through the database: segments' observations (as the lane worker writes them)
+fused as each segment arrives; the published map is the same whatever the order, a lane
+one device saw is not published, and deleting a contributor's data removes their lanes at
+once and fuses the area again from the others."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from sqlalchemy import text
+
+from geometry.geodesy import LocalENU
+from mapping_service import segment_repository as repo
+from mapping_service.api_keys import contributor_for_key
+from mapping_service.db_models import Calibration, LaneObservation, Segment
+from mapping_service.fusion_model import Traversal
+from mapping_service.map_fusion_job import refuse_from, run_fusion
+from tests.service.conftest import blob_files, row_count
+from tests.service.fusion_world import traversal
+
+ENU = LocalENU(52.0, 5.0, 40.0)
+BOX = "4.99,51.99,5.02,52.01"
+
+
+def put(service, trav: Traversal, contributor_id: int) -> str:
+    """The segment, its blobs and its observations, as the lane stage leaves them (status
+    detecting)."""
+    video = service.ctx.store.put([f"video of {trav.segment_id}".encode()])
+    gps = service.ctx.store.put([f"track of {trav.segment_id}".encode()])
+    with service.sessions() as s:
+        s.add(Segment(
+            id=trav.segment_id, contributor_id=contributor_id, device_id=trav.device_id,
+            recorded_at=trav.seen_at, content_sha256=trav.segment_id.ljust(64, "0"),
+            video_key=video.key, video_bytes=video.size, gps_key=gps.key,
+            frames=100, fps=10.0, width=480, height=320, status="detecting",
+            stage_done=100, stage_total=100, pipeline_version="1",
+        ))  # fmt: skip
+        s.flush()
+        s.add(Calibration(segment_id=trav.segment_id, pipeline_version="1",
+                          verdict="calibrated", result={}))  # fmt: skip
+        rows = []
+        for j, lane in enumerate(trav.lanes):
+            geo = ENU.geodetic_from_enu(lane.points)[:, [1, 0, 2]]
+            rows.append(LaneObservation(
+                segment_id=trav.segment_id, pipeline_version="1", frame_index=lane.frame_index,
+                lane_index=j, contributor_id=contributor_id, device_id=trav.device_id,
+                t_s=lane.frame_index * 0.5, category=lane.category, confidence=lane.confidence,
+                coordinates=json.dumps(np.round(geo, 8).tolist()),
+                min_lon=float(geo[:, 0].min()), min_lat=float(geo[:, 1].min()),
+                max_lon=float(geo[:, 0].max()), max_lat=float(geo[:, 1].max()),
+            ))  # fmt: skip
+        s.flush()
+        repo.replace_observations(s, trav.segment_id, "1", rows)
+        s.commit()
+    return trav.segment_id
+
+
+def fleet(n: int, devices: int, seed: int = 1, prefix: str = "") -> list[Traversal]:
+    rng = np.random.default_rng(seed)
+    offsets = rng.normal(0.0, 1.2, (n, 2))
+    offsets -= offsets.mean(0)
+    return [
+        traversal(f"{prefix}seg-{i:02d}", tuple(offsets[i]), rng,
+                  device=f"{prefix}cam-{i % devices}", s_range=(20.0, 120.0))
+        for i in range(n)
+    ]  # fmt: skip
+
+
+def published(service) -> list[dict]:
+    r = service.client.get("/map/lanes", params={"bbox": BOX, "limit": 1000})
+    assert r.status_code == 200, r.text
+    return r.json()["features"]
+
+
+def contributor(service, key: str) -> int:
+    with service.sessions() as s:
+        return contributor_for_key(s, key).id
+
+
+def test_the_map_is_the_same_in_any_order_and_published_after_three(service):
+    me = contributor(service, service.key)
+    ids = [put(service, t, me) for t in fleet(4, devices=2)]
+    maps = []
+    for order in (ids, ids[::-1]):
+        with service.sessions() as s:
+            s.execute(text("DELETE FROM map_lane_sources"))
+            s.execute(text("DELETE FROM map_lanes"))
+            s.execute(text("UPDATE segments SET status = 'detecting'"))
+            s.commit()
+        for k, seg_id in enumerate(order, 1):
+            assert run_fusion(service.ctx, seg_id) == "mapped"
+            if k < 3:
+                assert published(service) == [] and row_count(service, "map_lanes") > 0
+        maps.append(published(service))
+    a, b = ([np.array(f["geometry"]["coordinates"]) for f in m] for m in maps)
+    assert len(a) == len(b) == 7
+    key = lambda c: (round(c[0][0], 4), round(c[0][1], 4))  # noqa: E731
+    for ca, cb in zip(sorted(a, key=key), sorted(b, key=key)):
+        assert ca.shape == cb.shape
+        east = np.abs(ca[:, 0] - cb[:, 0]) * 111_320 * np.cos(np.radians(52.0))
+        north = np.abs(ca[:, 1] - cb[:, 1]) * 111_320
+        assert max(east.max(), north.max()) < 0.01  # metres
+    props = maps[0][0]["properties"]
+    assert props["n_observations"] == 4 and props["n_devices"] == 2
+    assert props["n_contributors"] == 1 and props["sigma_m"] < 0.1
+
+
+def test_lanes_one_device_saw_are_not_published(service):
+    me = contributor(service, service.key)
+    for t in fleet(3, devices=1):
+        run_fusion(service.ctx, put(service, t, me))
+    assert row_count(service, "map_lanes") == 7 and published(service) == []
+
+
+def test_deleting_a_contributor_removes_their_lanes_and_fuses_again(service):
+    me, other = contributor(service, service.key), contributor(service, service.other_key)
+    mine = [put(service, t, me) for t in fleet(3, devices=3, seed=2)]
+    theirs = [put(service, t, other) for t in fleet(3, devices=3, seed=3, prefix="x-")]
+    for seg_id in mine + theirs:
+        run_fusion(service.ctx, seg_id)
+    before = published(service)
+    assert len(before) == 7 and all(f["properties"]["n_contributors"] == 2 for f in before)
+    service.queued("map")
+
+    r = service.client.delete("/contributors/me/data", headers=service.auth())
+    assert r.status_code == 202, r.text
+    assert r.json() == {"segments": 3, "observations": r.json()["observations"],
+                        "map_lanes": 7, "refusing": 1}  # fmt: skip
+    assert r.json()["observations"] > 0
+    assert published(service) == []  # gone at once, not when the area is fused again
+    queued = service.queued("map")
+    assert len(queued) == 1 and queued[0][0] == "map.refuse_area"
+    assert refuse_from(service.ctx, queued[0][1][0]) == 7
+    after = published(service)
+    assert len(after) == 7
+    assert all(f["properties"]["n_contributors"] == 1 for f in after)
+    assert all(f["properties"]["n_observations"] == 3 for f in after)
+    st = service.client.get(f"/segments/{mine[0]}", headers=service.auth()).json()
+    assert st["status"] == "deleted" and st["device_id"] is None
+    with service.sessions() as s:
+        left = s.execute(text("SELECT count(*) FROM lane_observations WHERE segment_id = :i"),
+                         {"i": mine[0]}).scalar_one()  # fmt: skip
+    assert left == 0
+    assert len(blob_files(service.settings)) == 2 * len(theirs)  # only theirs are left
+
+
+def test_deleting_needs_a_key_and_nothing_is_fine(service):
+    assert service.client.delete("/contributors/me/data").status_code == 401
+    r = service.client.delete("/contributors/me/data", headers=service.auth())
+    assert r.status_code == 202 and r.json()["segments"] == 0

@@ -14,7 +14,13 @@ from sqlalchemy.orm import Session
 from mapping_service import fusion_repository as fusion_repo
 from mapping_service import segment_repository as repo
 from mapping_service.blob_store import BlobStore
-from mapping_service.db_models import Calibration, LaneObservation, Segment, utcnow
+from mapping_service.db_models import (
+    Calibration,
+    LaneObservation,
+    Segment,
+    TraversalLineRow,
+    utcnow,
+)
 from mapping_service.segment_service import Status
 
 REFUSE_TASK = "map.refuse_area"
@@ -47,6 +53,7 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     lanes = fusion_repo.lanes_of(session, ids)
     fusion_repo.replace_lanes(session, ids, [])
     n_obs = session.execute(delete(LaneObservation).where(LaneObservation.segment_id.in_(ids)))
+    session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(ids)))
     session.execute(delete(Calibration).where(Calibration.segment_id.in_(ids)))
     keys = {k for s in segs for k in (s.video_key, s.gps_key)}
     for s in segs:

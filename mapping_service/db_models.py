@@ -171,3 +171,22 @@ class MapLaneSource(Base):
         ForeignKey("map_lanes.id", ondelete="CASCADE"), primary_key=True
     )
     segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), primary_key=True, index=True)
+
+
+class TraversalLineRow(Base):
+    """One line as one segment saw it (``fusion_model.TraversalLine``), in WGS84: computed once
+    per segment and pipeline version, reused whenever its area is fused again."""
+
+    __tablename__ = "traversal_lines"
+    __table_args__ = (
+        UniqueConstraint("segment_id", "pipeline_version", "line_index", name="uq_traversal_line"),
+    )
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), index=True)
+    pipeline_version: Mapped[str] = mapped_column(String(16))
+    line_index: Mapped[int] = mapped_column(Integer)
+    category: Mapped[int] = mapped_column(Integer)
+    confidence: Mapped[float] = mapped_column(Float)
+    n_detections: Mapped[int] = mapped_column(Integer)
+    coordinates: Mapped[str] = mapped_column(Text)  # GeoJSON [[lon, lat, h], ...]
+    support: Mapped[str] = mapped_column(Text)  # JSON list, one weight per point

@@ -57,7 +57,7 @@ class Traversal:
     lanes: tuple[FrameLane, ...]
 
 
-@dataclass
+@dataclass(eq=False)
 class TraversalLine:
     """One line as one traversal saw it: its frames' lanes averaged, every ``station_m``."""
 

@@ -17,6 +17,7 @@ from mapping_service.db_models import (
     MapLane,
     MapLaneSource,
     Segment,
+    TraversalLineRow,
 )
 
 #: The advisory lock key fusion holds on PostgreSQL ("LMFU").
@@ -75,6 +76,24 @@ def observations(session: Session, segment_ids: list[str], version: str) -> list
             )
         )
     )
+
+
+def traversal_lines(
+    session: Session, segment_ids: list[str], version: str
+) -> dict[str, list[TraversalLineRow]]:
+    """The stored lines of those segments that have them."""
+    out: dict[str, list[TraversalLineRow]] = {}
+    rows = session.scalars(
+        select(TraversalLineRow)
+        .where(
+            TraversalLineRow.segment_id.in_(segment_ids),
+            TraversalLineRow.pipeline_version == version,
+        )
+        .order_by(TraversalLineRow.segment_id, TraversalLineRow.line_index)
+    )
+    for row in rows:
+        out.setdefault(row.segment_id, []).append(row)
+    return out
 
 
 def verdicts(session: Session, segment_ids: list[str]) -> dict[str, str]:

@@ -33,7 +33,7 @@ SUPPORT_CAP = 2.0
 DUPLICATE_M = 0.5
 
 
-@dataclass
+@dataclass(eq=False)  # compared by identity: they hold arrays
 class _MapLine:
     members: list[tuple[Traversal, TraversalLine]]
     pieces: list[StationMean]
@@ -140,10 +140,19 @@ def _merge_duplicates(map_lines: list[_MapLine], offsets, cfg: FusionConfig) -> 
     return map_lines
 
 
-def fuse(traversals: list[Traversal], cfg: FusionConfig | None = None) -> FusionResult:
+def fuse(
+    traversals: list[Traversal],
+    cfg: FusionConfig | None = None,
+    lines: dict[str, list[TraversalLine]] | None = None,
+) -> FusionResult:
+    """The map lanes of ``traversals``; ``lines`` are their ``traversal_lines`` where these
+    were computed before (each depends on its own traversal only)."""
     cfg = cfg or FusionConfig()
     by_id = sorted(traversals, key=lambda t: t.segment_id)
-    lines = {t.segment_id: traversal_lines(t, cfg) for t in by_id}
+    lines = dict(lines or {})
+    for t in by_id:
+        if t.segment_id not in lines:
+            lines[t.segment_id] = traversal_lines(t, cfg)
     length = {k: round(sum(len(ln.points) for ln in v), 1) for k, v in lines.items()}
     order = sorted(by_id, key=lambda t: (-length[t.segment_id], t.segment_id))
     offsets = {t.segment_id: np.zeros(2) for t in order}

@@ -1,4 +1,5 @@
-"""``/map/lanes``: the map by bounding box, as a GeoJSON FeatureCollection paged by a cursor."""
+"""``/map/lanes``: the map by bounding box, as a GeoJSON FeatureCollection paged by a cursor;
+``/map/tiles/{z}/{x}/{y}.mvt``: the same lanes as vector tiles."""
 
 from __future__ import annotations
 
@@ -17,10 +18,12 @@ from mapping_service.map_service import (
     parse_bbox,
     parse_cursor,
 )
+from mapping_service.map_tiles import TileOutOfRangeError, lanes_tile
 from mapping_service.schemas import ErrorBody, FeatureCollection
 
 router = APIRouter(tags=["map"])
 DEFAULT_LIMIT = 100
+MVT = "application/vnd.mapbox-vector-tile"
 
 
 @router.get(
@@ -62,3 +65,35 @@ async def map_lanes(
         links.append({"rel": "next", "href": href, "type": "application/geo+json"})
     body = collection_json([r.geojson for r in rows], links)
     return Response(body.encode(), media_type="application/geo+json")
+
+
+@router.get(
+    "/map/tiles/{z}/{x}/{y}.mvt",
+    response_class=Response,
+    responses={
+        200: {"content": {MVT: {}}, "description": "the tile's published lanes"},
+        204: {"description": "no published lane in the tile"},
+        400: {"model": ErrorBody},
+        401: {"model": ErrorBody},
+    },
+    summary="the published lanes as a Mapbox Vector Tile (zoom 14 to 22)",
+    description="Layer `lanes`, extent 4096: each lane a LineString with its id, category, "
+    "n_observations, n_contributors, n_devices, sigma_m and confidence. For MapLibre, deck.gl "
+    "or QGIS: `.../map/tiles/{z}/{x}/{y}.mvt` as a vector tile source, maxzoom 22, minzoom 14.",
+)
+async def map_tile(request: Request, z: int, x: int, y: int):
+    st = state(request)
+
+    def tile():
+        with st.sessions() as session:
+            if st.settings.map_requires_key:
+                require_contributor(request, session)
+            return lanes_tile(session, z, x, y)
+
+    try:
+        data = await run_in_threadpool(tile)
+    except TileOutOfRangeError as err:
+        raise ApiError(400, str(err), "z") from None
+    if not data:
+        return Response(status_code=204)
+    return Response(data, media_type=MVT)

@@ -8,7 +8,13 @@ from datetime import datetime
 from sqlalchemy import delete, func, or_, select, update
 from sqlalchemy.orm import Session
 
-from mapping_service.db_models import Calibration, LaneObservation, Segment, utcnow
+from mapping_service.db_models import (
+    Calibration,
+    LaneObservation,
+    Segment,
+    TraversalLineRow,
+    utcnow,
+)
 
 
 def get(session: Session, segment_id: str) -> Segment | None:
@@ -116,11 +122,10 @@ def replace_observations(
 ) -> None:
     """The segment's observations of ``version`` become ``rows`` (a rerun replaces, never
     adds), and the segment's box the box they cover."""
-    session.execute(
-        delete(LaneObservation).where(
-            LaneObservation.segment_id == segment_id, LaneObservation.pipeline_version == version
+    for table in (LaneObservation, TraversalLineRow):  # its lines are made from them
+        session.execute(
+            delete(table).where(table.segment_id == segment_id, table.pipeline_version == version)
         )
-    )
     session.add_all(rows)
     seg = session.get(Segment, segment_id)
     if seg is not None and rows:

@@ -1,7 +1,9 @@
 """The fused map: each map lane keeps what fusion knows of it (devices, detections, lateral
 spread, first and last seen, whether it is published yet) and which segments it came from;
 each segment keeps the box its observations cover, so that fusion finds the segments that
-overlap a new one. The Feature text (migration 0002) carries the new properties.
+overlap a new one; and each segment's own lines (its frames' lanes chained and averaged,
+the part of fusion that depends on that segment alone), kept so that fusing an area again
+does not redo them. The Feature text (migration 0002) carries the new properties.
 
 ``map_lanes.source_observation_id`` (the one-to-one publishing this replaces) stays, always
 null: dropping a column with a foreign key rebuilds the table on SQLite, and its triggers
@@ -75,6 +77,22 @@ def upgrade() -> None:
         sa.Column("segment_id", sa.String(32), sa.ForeignKey("segments.id"), primary_key=True),
     )
     op.create_index("ix_map_lane_sources_segment_id", "map_lane_sources", ["segment_id"])
+    op.create_table(
+        "traversal_lines",
+        sa.Column("id", sa.Integer, primary_key=True),
+        sa.Column("segment_id", sa.String(32), sa.ForeignKey("segments.id"), nullable=False),
+        sa.Column("pipeline_version", sa.String(16), nullable=False),
+        sa.Column("line_index", sa.Integer, nullable=False),
+        sa.Column("category", sa.Integer, nullable=False),
+        sa.Column("confidence", sa.Float, nullable=False),
+        sa.Column("n_detections", sa.Integer, nullable=False),
+        sa.Column("coordinates", sa.Text, nullable=False),
+        sa.Column("support", sa.Text, nullable=False),
+        sa.UniqueConstraint(
+            "segment_id", "pipeline_version", "line_index", name="uq_traversal_line"
+        ),
+    )
+    op.create_index("ix_traversal_lines_segment_id", "traversal_lines", ["segment_id"])
     _feature_triggers(feature, WRITTEN)
 
 
@@ -125,6 +143,8 @@ def downgrade() -> None:
     old, written = _previous()
     # The old triggers first: SQLite drops no column a trigger names.
     _feature_triggers(lambda d, r: old[d].replace("r.", f"{r}."), written)
+    op.drop_index("ix_traversal_lines_segment_id", "traversal_lines")
+    op.drop_table("traversal_lines")
     op.drop_index("ix_map_lane_sources_segment_id", "map_lane_sources")
     op.drop_table("map_lane_sources")
     op.drop_index("ix_map_lanes_published", "map_lanes")

@@ -1,0 +1,86 @@
+"""The published map as Mapbox Vector Tiles (layer ``lanes``, extent 4096, 64 units of buffer),
+for MapLibre, deck.gl or QGIS. PostGIS encodes them itself (``ST_AsMVTGeom`` over
+``ST_TileEnvelope``, then ``ST_AsMVT``); on SQLite the lanes in the tile's box are clipped and
+encoded here with ``mapbox-vector-tile``. Only zoom 14 and closer: further out a tile would
+hold a whole region's lanes, too small to draw."""
+
+from __future__ import annotations
+
+import json
+
+import mapbox_vector_tile
+import numpy as np
+from shapely.geometry import LineString, box
+from sqlalchemy import text
+from sqlalchemy.orm import Session
+
+from geometry.web_mercator import lonlat_from_mercator, mercator_from_lonlat, tile_bounds
+
+MIN_ZOOM, MAX_ZOOM = 14, 22
+EXTENT, BUFFER = 4096, 64
+LAYER = "lanes"
+PROPERTIES = "id, category, n_observations, n_contributors, n_devices, sigma_m, confidence"
+
+POSTGIS = f"""
+WITH bounds AS (SELECT ST_TileEnvelope(:z, :x, :y) AS env),
+rows AS (
+  SELECT {", ".join("m." + p.strip() for p in PROPERTIES.split(","))},
+         ST_AsMVTGeom(ST_Transform(m.geom, 3857), bounds.env, {EXTENT}, {BUFFER}, true) AS geom
+  FROM map_lanes m, bounds
+  WHERE m.published AND ST_Intersects(m.geom, ST_Transform(bounds.env, 4326))
+)
+SELECT ST_AsMVT(rows, '{LAYER}', {EXTENT}, 'geom') FROM rows WHERE geom IS NOT NULL
+"""
+
+
+class TileOutOfRangeError(ValueError):
+    pass
+
+
+def check_tile(z: int, x: int, y: int) -> None:
+    if not MIN_ZOOM <= z <= MAX_ZOOM:
+        raise TileOutOfRangeError(
+            f"tiles are served at zoom {MIN_ZOOM} to {MAX_ZOOM} (lanes are too small to draw "
+            f"further out; use /map/lanes for a box)"
+        )
+    if not (0 <= x < 2**z and 0 <= y < 2**z):
+        raise TileOutOfRangeError(f"at zoom {z}, x and y run from 0 to {2**z - 1}")
+
+
+def lanes_tile(session: Session, z: int, x: int, y: int) -> bytes:
+    """The tile ``z/x/y`` of the published lanes (empty bytes where it holds none)."""
+    check_tile(z, x, y)
+    if session.get_bind().dialect.name == "postgresql":
+        data = session.execute(text(POSTGIS), {"z": z, "x": x, "y": y}).scalar_one()
+        return bytes(data or b"")
+    return _encode_here(session, z, x, y)
+
+
+def _encode_here(session: Session, z: int, x: int, y: int) -> bytes:
+    bounds = tile_bounds(z, x, y)
+    pad = (bounds[2] - bounds[0]) * BUFFER / EXTENT
+    padded = (bounds[0] - pad, bounds[1] - pad, bounds[2] + pad, bounds[3] + pad)
+    (lon0, lat0), (lon1, lat1) = lonlat_from_mercator(np.array([padded[:2], padded[2:]]))
+    rows = session.execute(
+        text(
+            f"SELECT {PROPERTIES}, coordinates FROM map_lanes WHERE published AND id IN "
+            "(SELECT id FROM map_lanes_rtree WHERE min_lon <= :c AND max_lon >= :a "
+            "AND min_lat <= :d AND max_lat >= :b) ORDER BY id"
+        ),
+        {"a": lon0, "b": lat0, "c": lon1, "d": lat1},
+    )
+    clip = box(*padded)
+    features = []
+    for row in rows.mappings():
+        c = np.asarray(json.loads(row["coordinates"]), dtype=float)
+        line = LineString(mercator_from_lonlat(c[:, 0], c[:, 1])).intersection(clip)
+        if line.is_empty:
+            continue
+        props = {k: v for k, v in row.items() if k != "coordinates" and v is not None}
+        features.append({"geometry": line, "properties": props, "id": row["id"]})
+    if not features:
+        return b""
+    return mapbox_vector_tile.encode(
+        [{"name": LAYER, "features": features}],
+        default_options={"quantize_bounds": bounds, "extents": EXTENT},
+    )

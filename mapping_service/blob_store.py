@@ -70,6 +70,7 @@ class LocalBlobWriter:
     def __init__(self, store: LocalBlobStore, max_bytes: int | None):
         self.store, self.max_bytes = store, max_bytes
         self.tmp = store.root / "tmp" / f"{uuid.uuid4().hex}.part"
+        self.tmp.parent.mkdir(parents=True, exist_ok=True)  # an operator may have cleared it
         self.out = self.tmp.open("wb")
         self.digest, self.size = hashlib.sha256(), 0
         self.queue: queue.Queue[bytes | None] = queue.Queue(self.QUEUE_CHUNKS)

@@ -37,8 +37,10 @@ def lanes_in_bbox(
     after_id: int = 0,
     category: int | None = None,
     min_observations: int = 1,
+    candidates: bool = False,
 ) -> list[MapFeature]:
-    """Up to ``limit`` map lanes touching ``box``, ids above ``after_id``, in id order."""
+    """Up to ``limit`` map lanes touching ``box``, ids above ``after_id``, in id order: the
+    published ones, or with ``candidates`` every lane fusion has made."""
     params = {
         "a": box.min_lon,
         "b": box.min_lat,
@@ -59,7 +61,9 @@ def lanes_in_bbox(
             "AND min_lat <= :d AND max_lat >= :b) AND m.min_lon <= :c AND m.max_lon >= :a "
             "AND m.min_lat <= :d AND m.max_lat >= :b"
         )
-    where += " AND m.published AND m.id > :after AND m.n_observations >= :min_obs"
+    where += " AND m.id > :after AND m.n_observations >= :min_obs"
+    if not candidates:
+        where += " AND m.published"
     if category is not None:
         where += " AND m.category = :category"
     sql = select + where + " ORDER BY m.id LIMIT :n"

@@ -1,10 +1,13 @@
-"""The service's subcommands: ``serve``, ``worker``, ``migrate``, ``keys create``, ``demo``.
+"""The service's subcommands: ``serve``, ``worker``, ``migrate``, ``keys create``, ``demo``,
+``export`` and ``contributors forget``.
 ``--data-dir`` (or ``LANEMAP_DATA_DIR``) says where the embedded default keeps its files."""
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
+from pathlib import Path
 
 
 def _configure(args: argparse.Namespace):
@@ -73,6 +76,36 @@ def _keys_create(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from mapping_service.export_command import run_export
+
+    return run_export(args, _configure(args))
+
+
+def _forget(args: argparse.Namespace) -> int:
+    """An operator deletes a contributor's data (as ``DELETE /contributors/me/data`` does)."""
+    settings = _configure(args)
+    from mapping_service.blob_store import LocalBlobStore
+    from mapping_service.celery_app import make_celery
+    from mapping_service.contributor_data import finish, forget_contributor
+    from mapping_service.database import engine_for, session_factory
+    from mapping_service.db_models import Contributor
+    from mapping_service.worker_context import CeleryDispatcher
+
+    with session_factory(engine_for(settings.resolved_database_url))() as s:
+        if s.get(Contributor, args.contributor_id) is None:
+            print(f"lanemap: no contributor {args.contributor_id}", file=sys.stderr)
+            return 2
+        done = forget_contributor(s, args.contributor_id)
+        s.commit()
+    finish(done, LocalBlobStore(settings.blob_dir), CeleryDispatcher(make_celery(settings)))
+    print(
+        f"deleted {done.segments} segments, {done.observations} observations and "
+        f"{done.map_lanes} map lanes; {len(done.refuse_from)} areas queued to be fused again"
+    )
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from mapping_service.demo import run_demo
 
@@ -103,6 +136,25 @@ def add_service_commands(sub) -> None:
     create.add_argument("name")
     create.add_argument("--data-dir", **data_dir)
     create.set_defaults(func=_keys_create)
+
+    ex = sub.add_parser("export", help="write the map inside a box as GeoJSON or Lanelet2")
+    ex.add_argument("--bbox", required=True, help="min_lon,min_lat,max_lon,max_lat")
+    ex.add_argument("--format", choices=("geojson", "lanelet2"), default="geojson")
+    ex.add_argument("--out", type=Path, default=None, help="a file (default: standard output)")
+    ex.add_argument(
+        "--candidates", action="store_true", help="also lanes not yet seen often enough to publish"
+    )
+    ex.add_argument("--data-dir", **data_dir)
+    ex.set_defaults(func=_export)
+
+    people = sub.add_parser("contributors", help="contributors' data")
+    people_sub = people.add_subparsers(dest="contributors_command", required=True)
+    forget = people_sub.add_parser(
+        "forget", help="delete everything a contributor uploaded, and fuse their areas again"
+    )
+    forget.add_argument("contributor_id", type=int)
+    forget.add_argument("--data-dir", **data_dir)
+    forget.set_defaults(func=_forget)
 
     demo = sub.add_parser("demo", help="simulate a segment, upload it, show what was found")
     demo.add_argument("--url", default=None, help="a running service (default: start one)")

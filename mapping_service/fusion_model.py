@@ -16,8 +16,8 @@ class FusionConfig:
     station_m: float = 1.0
     #: Two lines are the same where they are closer than this (m) and run within
     #: ``match_heading_deg`` of each other over at least ``match_overlap_m``.
-    traversal_match_m: float = 0.7
-    map_match_m: float = 1.0
+    traversal_match_m: float = 1.2
+    map_match_m: float = 1.2
     match_heading_deg: float = 15.0
     match_overlap_m: float = 4.0
     #: The per-traversal offset search: how far (m) and how finely, and the prior's scale.
@@ -27,9 +27,13 @@ class FusionConfig:
     #: Points further than this (m) from the map do not pull a traversal's offset.
     offset_inlier_m: float = 0.75
     #: Huber scale (m) of the robust mean across traversals.
-    huber_m: float = 0.25
+    huber_m: float = 0.4
     #: Gaps (m) in a line's support that are bridged; longer ones split it.
     max_gap_m: float = 6.0
+    #: Only the nearest stretch of each detection is used: further out it is too unsure.
+    near_range_m: float = 35.0
+    #: A traversal line needs this many detections behind it (fewer: a false detection).
+    min_detections: int = 3
     #: Alternations of offsets and lane means.
     rounds: int = 4
 

@@ -18,7 +18,7 @@ from mapping_service.line_fusion import matches, station_mean
 #: along the lane from the detection's nearest point.
 RANGE_HALF_WEIGHT_M = 30.0
 #: A track's reference is re-averaged from its detections after every so many of them.
-REFRESH_EVERY = 6
+REFRESH_EVERY = 2
 
 
 class _Track:
@@ -40,11 +40,12 @@ class _Track:
         self.frame = StationFrame(self.reference)
 
 
-def lane_points(lane: FrameLane, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """A detection's points resampled every ``spacing`` and each one's weight (its confidence,
-    falling with the distance along the lane from its nearest point)."""
+def lane_points(lane: FrameLane, spacing: float, near_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """A detection's points within ``near_m`` along it from its nearest one, resampled every
+    ``spacing``, and each one's weight (its confidence, falling with the distance)."""
     pts = resample_by_arc_length(lane.points, spacing)
     along = arc_length(pts)
+    pts, along = pts[along <= near_m], along[along <= near_m]
     return pts, lane.confidence / (1.0 + (along / RANGE_HALF_WEIGHT_M) ** 2)
 
 
@@ -53,7 +54,9 @@ def traversal_lines(trav: Traversal, cfg: FusionConfig) -> list[TraversalLine]:
     for lane in sorted(trav.lanes, key=lambda ln: ln.frame_index):
         if len(lane.points) < 2 or arc_length(lane.points)[-1] < cfg.station_m:
             continue
-        pts, w = lane_points(lane, cfg.station_m)
+        pts, w = lane_points(lane, cfg.station_m, cfg.near_range_m)
+        if len(pts) < 2:
+            continue
         best, best_lateral = None, np.inf
         for track in tracks:
             o = matches(
@@ -71,6 +74,8 @@ def traversal_lines(trav: Traversal, cfg: FusionConfig) -> list[TraversalLine]:
             _refresh(best, cfg)
     lines = []
     for track in tracks:
+        if len(track.members) < cfg.min_detections:
+            continue
         for mean in _average(track, cfg):
             lines.append(_line(trav.segment_id, track, mean))
     return lines

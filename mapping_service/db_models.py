@@ -92,6 +92,8 @@ class Segment(Base):
     pipeline_version: Mapped[str] = mapped_column(String(16))
     created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    #: Where the vehicle drove, GeoJSON coordinates (set with the observations).
+    path: Mapped[str | None] = mapped_column(Text)
     #: The box its lane observations cover (set with them), for finding overlapping segments.
     min_lon: Mapped[float | None] = mapped_column(Float)
     min_lat: Mapped[float | None] = mapped_column(Float)

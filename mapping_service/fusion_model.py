@@ -51,7 +51,8 @@ class FrameLane:
 
 @dataclass(frozen=True)
 class Traversal:
-    """One segment's lanes. ``weight`` (0-1) says how far its camera is trusted."""
+    """One segment's lanes and where it drove (``path``, ``(n, 3)`` ENU, the ego origin in
+    frame order). ``weight`` (0-1) says how far its camera is trusted."""
 
     segment_id: str
     contributor_id: int
@@ -59,6 +60,7 @@ class Traversal:
     seen_at: datetime
     weight: float
     lanes: tuple[FrameLane, ...]
+    path: np.ndarray | None = None
 
 
 @dataclass(eq=False)

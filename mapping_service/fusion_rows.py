@@ -53,6 +53,7 @@ def traversal(seg: Segment, verdict: str | None, rows: list[LaneObservation], en
             FrameLane(to_enu(enu, r.coordinates), r.category, r.confidence, r.frame_index)
             for r in rows
         ),
+        path=to_enu(enu, seg.path) if seg.path else None,
     )
 
 

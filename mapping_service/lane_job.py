@@ -104,10 +104,17 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         seg = repo.get(s, segment_id)
         if seg is None or seg.status in FINAL:  # deleted while it was being detected
             return "missing" if seg is None else seg.status
-        repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows)
+        repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows, driven_path(world))
         repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
     ctx.dispatcher.send(MAP_TASK, segment_id)
     return Status.DETECTING
+
+
+def driven_path(world) -> str:
+    """Where the vehicle drove (the ego origin of every kept frame), as GeoJSON coordinates."""
+    lat_lon_h = world.enu.geodetic_from_enu(world.T_enu_from_ego[:, :3, 3])
+    coords = [[round(lon, 7), round(lat, 7), round(h, 2)] for lat, lon, h in lat_lon_h.tolist()]
+    return json.dumps(coords, separators=(",", ":"))
 
 
 def observation(segment_id, owner, frame, index, fps, lane, world, pose) -> LaneObservation:

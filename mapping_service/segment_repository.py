@@ -118,16 +118,18 @@ def device_calibration(session: Session, contributor_id: int, device_id: str) ->
 
 
 def replace_observations(
-    session: Session, segment_id: str, version: str, rows: list[LaneObservation]
+    session: Session, segment_id: str, version: str, rows: list[LaneObservation], path: str
 ) -> None:
     """The segment's observations of ``version`` become ``rows`` (a rerun replaces, never
-    adds), and the segment's box the box they cover."""
+    adds), its driven path ``path`` (GeoJSON coordinates) and its box the box they cover."""
     for table in (LaneObservation, TraversalLineRow):  # its lines are made from them
         session.execute(
             delete(table).where(table.segment_id == segment_id, table.pipeline_version == version)
         )
     session.add_all(rows)
     seg = session.get(Segment, segment_id)
+    if seg is not None:
+        seg.path = path
     if seg is not None and rows:
         seg.min_lon, seg.min_lat = min(r.min_lon for r in rows), min(r.min_lat for r in rows)
         seg.max_lon, seg.max_lat = max(r.max_lon for r in rows), max(r.max_lat for r in rows)

@@ -1,9 +1,9 @@
 """The fused map: each map lane keeps what fusion knows of it (devices, detections, lateral
 spread, first and last seen, whether it is published yet) and which segments it came from;
-each segment keeps the box its observations cover, so that fusion finds the segments that
-overlap a new one; and each segment's own lines (its frames' lanes chained and averaged,
-the part of fusion that depends on that segment alone), kept so that fusing an area again
-does not redo them. The Feature text (migration 0002) carries the new properties.
+each segment keeps where it drove and the box its observations cover, so that fusion finds
+the segments that overlap a new one; and each segment's own lines (what fusion finds from
+that segment alone), kept so that fusing an area again does not redo them. The Feature text
+(migration 0002) carries the new properties.
 
 ``map_lanes.source_observation_id`` (the one-to-one publishing this replaces) stays, always
 null: dropping a column with a foreign key rebuilds the table on SQLite, and its triggers
@@ -57,6 +57,7 @@ def upgrade() -> None:
     with op.batch_alter_table("segments") as batch:
         for name in ("min_lon", "min_lat", "max_lon", "max_lat"):
             batch.add_column(sa.Column(name, sa.Float))
+        batch.add_column(sa.Column("path", sa.Text))
     op.add_column("map_lanes", sa.Column("n_detections", sa.Integer, server_default="1"))
     op.add_column("map_lanes", sa.Column("n_devices", sa.Integer, server_default="1"))
     op.add_column("map_lanes", sa.Column("sigma_m", sa.Float))
@@ -157,7 +158,7 @@ def downgrade() -> None:
             "n_devices",
             "n_detections",
         ),
-        "segments": ("max_lat", "max_lon", "min_lat", "min_lon"),
+        "segments": ("path", "max_lat", "max_lon", "min_lat", "min_lon"),
     }
     for table, names in dropped.items():
         for name in names:

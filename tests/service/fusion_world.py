@@ -41,9 +41,13 @@ def traversal(
     noise_m: float = 0.05,
     lines=LINES,
 ) -> Traversal:
-    """Frames every 5 m over ``s_range``, each seeing every line from 4 m to 40 m ahead."""
+    """Frames every 5 m over ``s_range`` of a car in the lane right of the centre, each seeing
+    every line from 4 m to 40 m ahead."""
     s_all = np.arange(0.0, 400.0, 0.5)
     xy, n = centre(s_all)
+    driven = (s_all >= s_range[0]) & (s_all <= s_range[1])
+    path = xy[driven] - 1.6 * n[driven] + np.asarray(offset_en)
+    path = np.column_stack([path, np.zeros(len(path))])
     lanes = []
     for k, s_car in enumerate(np.arange(s_range[0], s_range[1], 5.0)):
         seen = (s_all >= s_car + 4.0) & (s_all <= s_car + 40.0)
@@ -53,7 +57,7 @@ def traversal(
             pts3 = np.column_stack([pts, np.full(len(pts), 1.0)])
             lanes.append(FrameLane(pts3, cat, 0.9, k))
     return Traversal(segment_id, contributor, device, START + timedelta(hours=len(segment_id)),
-                     1.0, tuple(lanes))  # fmt: skip
+                     1.0, tuple(lanes), path)  # fmt: skip
 
 
 def biased_fleet(n: int, seed: int = 0, bias_m: float = 1.5) -> tuple[list[Traversal], np.ndarray]:

@@ -51,7 +51,8 @@ def put(service, trav: Traversal, contributor_id: int) -> str:
                 max_lon=float(geo[:, 0].max()), max_lat=float(geo[:, 1].max()),
             ))  # fmt: skip
         s.flush()
-        repo.replace_observations(s, trav.segment_id, "1", rows)
+        path = ENU.geodetic_from_enu(trav.path)[:, [1, 0, 2]]
+        repo.replace_observations(s, trav.segment_id, "1", rows, json.dumps(path.tolist()))
         s.commit()
     return trav.segment_id
 

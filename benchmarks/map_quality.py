@@ -121,6 +121,7 @@ def run(port: int) -> tuple[list[dict], list[float]]:
             if n in CHECKPOINTS:
                 features = fetch_map(client, box)
                 rows.append({"traversals": n, **score_features(features, truth, stretch, enu)})
+                print(f"  {rows[-1]}", file=sys.stderr)
                 if n == CHECKPOINTS[-1]:
                     gated = [f for f in features if f["properties"]["n_observations"] >= 3
                              and f["properties"]["n_devices"] >= 2]  # fmt: skip

@@ -33,7 +33,7 @@ class FusionConfig:
     #: Only the nearest stretch of each detection is used: further out it is too unsure.
     near_range_m: float = 35.0
     #: A traversal line needs this many detections behind it (fewer: a false detection).
-    min_detections: int = 3
+    min_detections: int = 6
     #: Alternations of offsets and lane means.
     rounds: int = 4
 

@@ -1,12 +1,12 @@
 """Fusion of many traversals into one set of lane lines (pure: no database, ENU metres in and
-out). Each traversal's frames are first chained into its own lines (``traversal_lines``).
-The map is then seeded traversal by traversal, longest first: each is shifted onto the map
-so far (``traversal_offsets``), its lines join the map line they run along or start new
-ones. Offsets and map lines are then alternately re-estimated (offsets with their weighted
-mean held at zero: with no surveyed reference, the fleet's average position is the best
-estimate of where the road is), the lines re-associated once with the settled offsets, and
-lines that turned out to be one merged. Every order in the algorithm is set by the data
-(lengths, segment ids), never by arrival, so the same traversals give the same map."""
+out). Each traversal's frames first become its own lines (``traversal_lines``). The map is
+then seeded traversal by traversal, longest first: each is shifted onto the map so far
+(``traversal_offsets``),
+its lines join the map line they run along or start new ones. Offsets and map lines are then
+alternately re-estimated (offsets centred on their local mean: ``local_gauge``), the lines
+re-associated once with the settled offsets, and lines that turned out to be one merged.
+Every order in the algorithm is set by the data (lengths, segment ids), never by arrival, so
+the same traversals give the same map."""
 
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from mapping_service.fusion_model import (
     TraversalLine,
 )
 from mapping_service.line_fusion import StationMean, matches, station_mean
+from mapping_service.offset_gauge import local_gauge
 from mapping_service.traversal_lines import traversal_lines
 from mapping_service.traversal_offsets import MapPoints, refine_offset, search_offset
 
@@ -38,6 +39,14 @@ class _MapLine:
     members: list[tuple[Traversal, TraversalLine]]
     pieces: list[StationMean]
     frame: StationFrame
+
+    @property
+    def box(self) -> np.ndarray:
+        """``(4,)`` min x, min y, max x, max y of the line (cached until the frame changes)."""
+        if getattr(self, "_box_of", None) is not self.frame:
+            d = self.frame.dense
+            self._box, self._box_of = np.concatenate([d.min(0), d.max(0)]), self.frame
+        return self._box
 
 
 def _shifted(line: TraversalLine, offset: np.ndarray) -> np.ndarray:
@@ -86,7 +95,8 @@ def _associate(order, lines, offsets, cfg: FusionConfig, prior=None) -> list[_Ma
         for line in own:
             pts = _shifted(line, o)
             best, lateral = None, np.inf
-            for m in map_lines:
+            for k in _near_boxes(pts, [m.box for m in map_lines]):
+                m = map_lines[k]
                 ov = matches(m.frame, pts, cfg.map_match_m, cfg.match_heading_deg,
                              cfg.match_overlap_m)  # fmt: skip
                 if ov is not None and ov.lateral_m < lateral:
@@ -100,44 +110,69 @@ def _associate(order, lines, offsets, cfg: FusionConfig, prior=None) -> list[_Ma
 
 
 def _settle(order, lines, offsets, map_lines, cfg: FusionConfig, rounds: int) -> None:
-    """Alternates: every offset against the current map, the offsets' mean to zero, the map
-    lines re-averaged with them."""
+    """Alternates: every offset against the current map, the offsets' local mean to zero
+    (``local_gauge``), the map lines re-averaged with them."""
     for _ in range(rounds):
         ref = _shared(map_lines)
         if ref is None:
             return
-        weights = {}
+        weights, centres = {}, {}
         for t in order:
             own = lines[t.segment_id]
             if own:
                 pts, w = _points(own)
                 offsets[t.segment_id] = refine_offset(pts, w, ref, cfg, offsets[t.segment_id])
                 weights[t.segment_id] = t.weight * float(w.sum())
-        total = sum(weights.values())
-        if total > 0:
-            mean = sum(weights[k] * offsets[k] for k in weights) / total
-            for k in weights:
-                offsets[k] = offsets[k] - mean
+                centres[t.segment_id] = np.average(pts, axis=0, weights=w + 1e-9)
+        offsets.update(local_gauge(offsets, centres, weights))
         for m in map_lines:
             _refit(m, offsets, cfg)
 
 
+def _same_line(a: _MapLine, b: _MapLine, cfg: FusionConfig) -> bool:
+    """Whether two map lines are one: either runs along the other (both ways are asked: where
+    one only continues the other, the shorter's straight extension fits the bend better)."""
+    limits = (DUPLICATE_M, cfg.match_heading_deg, cfg.match_overlap_m)
+    return bool(
+        matches(a.frame, b.frame.dense, *limits) or matches(b.frame, a.frame.dense, *limits)
+    )
+
+
 def _merge_duplicates(map_lines: list[_MapLine], offsets, cfg: FusionConfig) -> list[_MapLine]:
+    """Joins map lines that are one, until none are (each line is compared with the lines
+    whose boxes come near its own only)."""
     merged = True
     while merged:
         merged = False
-        for i, a in enumerate(map_lines):
-            for b in map_lines[i + 1 :]:
-                if b.pieces and matches(a.frame, b.frame.dense, DUPLICATE_M,
-                                        cfg.match_heading_deg, cfg.match_overlap_m):  # fmt: skip
+        i = 0
+        while i < len(map_lines):
+            a = map_lines[i]
+            near = _near_boxes(a.frame.dense, [m.box for m in map_lines[i + 1 :]])
+            for j in sorted((i + 1 + k for k in near), reverse=True):
+                b = map_lines[j]
+                if b.pieces and _same_line(a, b, cfg):
                     a.members += b.members
-                    _refit(a, offsets, cfg)
-                    map_lines.remove(b)
+                    del map_lines[j]
                     merged = True
-                    break
             if merged:
-                break
+                _refit(a, offsets, cfg)
+            i += 1
     return map_lines
+
+
+def _near_boxes(points: np.ndarray, boxes: list[np.ndarray], margin: float = 6.0) -> list[int]:
+    """The indices of ``boxes`` that come within ``margin`` of the box of ``points``."""
+    if not boxes:
+        return []
+    lo, hi = points[:, :2].min(0) - margin, points[:, :2].max(0) + margin
+    boxes = np.array(boxes)
+    ok = (
+        (boxes[:, 0] <= hi[0])
+        & (boxes[:, 2] >= lo[0])
+        & (boxes[:, 1] <= hi[1])
+        & (boxes[:, 3] >= lo[1])
+    )
+    return np.flatnonzero(ok).tolist()
 
 
 def fuse(
@@ -148,13 +183,13 @@ def fuse(
     """The map lanes of ``traversals``; ``lines`` are their ``traversal_lines`` where these
     were computed before (each depends on its own traversal only)."""
     cfg = cfg or FusionConfig()
-    by_id = sorted(traversals, key=lambda t: t.segment_id)
+    whole = sorted(traversals, key=lambda t: t.segment_id)
     lines = dict(lines or {})
-    for t in by_id:
+    for t in whole:
         if t.segment_id not in lines:
             lines[t.segment_id] = traversal_lines(t, cfg)
     length = {k: round(sum(len(ln.points) for ln in v), 1) for k, v in lines.items()}
-    order = sorted(by_id, key=lambda t: (-length[t.segment_id], t.segment_id))
+    order = sorted(whole, key=lambda t: (-length[t.segment_id], t.segment_id))
     offsets = {t.segment_id: np.zeros(2) for t in order}
     map_lines = _associate(order, lines, offsets, cfg)
     _settle(order, lines, offsets, map_lines, cfg, cfg.rounds)

@@ -14,6 +14,8 @@ from geometry.station_frame import StationFrame
 
 #: Robust-mean iterations (Huber weights, each from the previous mean).
 IRLS_STEPS = 3
+#: A line that starts within this (m) of where another ends, in line with it, continues it.
+CONTINUE_M = 5.0
 #: Smoothing along the line (stations) of the averaged offsets.
 SMOOTH_STATIONS = 1.5
 
@@ -26,10 +28,11 @@ class Overlap:
 
 
 def overlap(frame: StationFrame, points: np.ndarray) -> Overlap | None:
-    """How ``points`` (a line, in order) lie along the reference; None where they do not lie
-    beside it at all."""
+    """How ``points`` (a line, in order) lie along the reference, continued ``CONTINUE_M``
+    beyond its ends (so that a line taking over where the reference ends runs along it);
+    None where they do not lie beside it at all."""
     s, d = frame.project(points)
-    inside = (s >= 0.0) & (s <= frame.length)
+    inside = (s >= -CONTINUE_M) & (s <= frame.length + CONTINUE_M)
     if inside.sum() < 2:
         return None
     s, d = s[inside], d[inside]

@@ -1,8 +1,8 @@
 """Every query fusion makes: the segments that overlap (the area a new segment touches, grown
-until nothing outside it overlaps it), their observations, and the swap of the map lanes they
-made for freshly fused ones. Fusion holds one lock while it reads and writes, so two fusions
-never interleave (PostgreSQL: a transaction-scoped advisory lock; SQLite: its write lock, which
-the session's ``BEGIN IMMEDIATE`` takes at the start)."""
+until nothing outside it overlaps it), their observations and stored lines, and the swap of
+the map lanes they made for freshly fused ones. Fusion holds one lock while it writes, so two
+fusions never write at once (PostgreSQL: a transaction-scoped advisory lock; SQLite: its write
+lock, which the session's ``BEGIN IMMEDIATE`` takes at the start)."""
 
 from __future__ import annotations
 
@@ -94,6 +94,20 @@ def traversal_lines(
     for row in rows:
         out.setdefault(row.segment_id, []).append(row)
     return out
+
+
+def store_traversal_lines(session: Session, new: list[TraversalLineRow]) -> None:
+    """Stores segments' lines (made from their observations alone), replacing any a fusion
+    beside this one stored for the same segments meanwhile."""
+    segments = sorted({r.segment_id for r in new})
+    if segments:
+        session.execute(
+            delete(TraversalLineRow).where(
+                TraversalLineRow.segment_id.in_(segments),
+                TraversalLineRow.pipeline_version.in_(sorted({r.pipeline_version for r in new})),
+            )
+        )
+        session.add_all(new)
 
 
 def verdicts(session: Session, segment_ids: list[str]) -> dict[str, str]:

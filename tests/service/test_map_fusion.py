@@ -11,6 +11,7 @@ import numpy as np
 from sqlalchemy import text
 
 from geometry.geodesy import LocalENU
+from mapping_service import map_fusion_job
 from mapping_service import segment_repository as repo
 from mapping_service.api_keys import contributor_for_key
 from mapping_service.db_models import Calibration, LaneObservation, Segment
@@ -150,3 +151,24 @@ def test_deleting_needs_a_key_and_nothing_is_fine(service):
     assert service.client.delete("/contributors/me/data").status_code == 401
     r = service.client.delete("/contributors/me/data", headers=service.auth())
     assert r.status_code == 202 and r.json()["segments"] == 0
+
+
+def test_fusion_reads_again_when_its_area_changes_while_it_computes(service, monkeypatch):
+    me = contributor(service, service.key)
+    a, b = [put(service, t, me) for t in fleet(2, devices=2, seed=4)]
+    seen, real = [], map_fusion_job._compute
+
+    def compute(area, settings):
+        seen.append(list(area.ids))
+        if len(seen) == 1:  # meanwhile another worker maps b, beside a
+            with service.sessions() as s:
+                s.execute(text("UPDATE segments SET status = 'mapped' WHERE id = :i"), {"i": b})
+                s.commit()
+        return real(area, settings)
+
+    monkeypatch.setattr(map_fusion_job, "_compute", compute)
+    assert run_fusion(service.ctx, a) == "mapped"
+    assert seen == [[a], [a, b]]
+    with service.sessions() as s:
+        sources = s.execute(text("SELECT DISTINCT segment_id FROM map_lane_sources")).scalars()
+        assert sorted(sources) == [a, b]

@@ -144,7 +144,8 @@ def main() -> int:
     rows, fusion_s = run(args.port)
     draw_curves([r for r in rows if isinstance(r["traversals"], int)], args.plot)
     if args.json:
-        print(json.dumps([{k: r[k] for k in KEYS} for r in rows]))
+        curve = [r for r in rows if isinstance(r["traversals"], int)]  # the gate row is extra
+        print(json.dumps([{k: r[k] for k in KEYS} for r in curve]))
         return 0
     print(f"\n{REQUEST.segments} traversals by {REQUEST.vehicles} vehicles, urban street "
           f"{REQUEST.stretch_m:g} m, scored against the world's true lines\n")  # fmt: skip

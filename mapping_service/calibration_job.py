@@ -51,6 +51,9 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
     )
     data = {**result.at_size(width, height).to_json(), "camera_source": "segment"}
     with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id, lock=True)
+        if seg is None or seg.status in FINAL:  # deleted while it was being calibrated
+            return "missing" if seg is None else seg.status
         if data["fx"] is None and device_id:
             # Too little turning to fit a focal length: the same camera's newest fit stands in.
             other = repo.device_calibration(s, contributor_id, device_id)

@@ -38,18 +38,22 @@ class Forgotten:
 
 
 def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
+    fusion_repo.lock(session)
     segs = list(
         session.scalars(
-            select(Segment).where(
-                Segment.contributor_id == contributor_id, Segment.status != Status.DELETED
-            )
+            select(Segment)
+            .where(Segment.contributor_id == contributor_id, Segment.status != Status.DELETED)
+            .with_for_update()  # a stage finishing now waits, then finds the segment deleted
         )
     )
     ids = [s.id for s in segs]
     if not ids:
         return Forgotten(0, 0, 0, [], [])
-    fusion_repo.lock(session)
-    neighbours = fusion_repo.segments_touching_lanes(session, ids)
+    # Every mapped segment that overlaps theirs is in an area to fuse again (found by box, so
+    # a second deletion in the same area before the first is fused again still finds it).
+    neighbours = [
+        s for s in fusion_repo.component(session, segs, [Status.MAPPED]) if s.id not in set(ids)
+    ]
     lanes = fusion_repo.lanes_of(session, ids)
     fusion_repo.replace_lanes(session, ids, [])
     n_obs = session.execute(delete(LaneObservation).where(LaneObservation.segment_id.in_(ids)))
@@ -62,12 +66,12 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
         s.device_id = s.recorded_at = s.idempotency_key = None
         s.video_key = s.gps_key = ""
         s.content_sha256 = f"deleted-{s.id}"  # the same video uploaded again is new
-        s.min_lon = s.min_lat = s.max_lon = s.max_lat = None
+        s.min_lon = s.min_lat = s.max_lon = s.max_lat = s.path = None
     session.flush()
     blobs = sorted(k for k in keys if k and not repo.blob_in_use(session, k))
     seeds, covered = [], set()
     for n in sorted(neighbours, key=lambda s: s.id):
-        if n.status == Status.MAPPED and n.id not in covered:
+        if n.id not in covered:
             seeds.append(n.id)
             covered |= {s.id for s in fusion_repo.component(session, [n], [Status.MAPPED])}
     return Forgotten(len(ids), n_obs.rowcount or 0, len(lanes), seeds, blobs)

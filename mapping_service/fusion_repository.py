@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from sqlalchemy import delete, or_, select, text
+from sqlalchemy import delete, select, text
 from sqlalchemy.orm import Session
 
 from mapping_service.db_models import (
@@ -143,18 +143,3 @@ def replace_lanes(
         session.add(lane)
         session.flush()
         session.add_all(MapLaneSource(map_lane_id=lane.id, segment_id=s) for s in sources)
-
-
-def segments_touching_lanes(session: Session, segment_ids: list[str]) -> list[Segment]:
-    """The other segments that share a map lane with any of ``segment_ids``."""
-    lanes = lanes_of(session, segment_ids)
-    if not lanes:
-        return []
-    return list(
-        session.scalars(
-            select(Segment)
-            .join(MapLaneSource, MapLaneSource.segment_id == Segment.id)
-            .where(MapLaneSource.map_lane_id.in_(lanes), or_(Segment.id.not_in(segment_ids)))
-            .distinct()
-        )
-    )

@@ -146,15 +146,15 @@ def _merge_duplicates(map_lines: list[_MapLine], offsets, cfg: FusionConfig) -> 
         merged = False
         i = 0
         while i < len(map_lines):
-            a = map_lines[i]
+            a, grew = map_lines[i], False
             near = _near_boxes(a.frame.dense, [m.box for m in map_lines[i + 1 :]])
             for j in sorted((i + 1 + k for k in near), reverse=True):
                 b = map_lines[j]
                 if b.pieces and _same_line(a, b, cfg):
                     a.members += b.members
                     del map_lines[j]
-                    merged = True
-            if merged:
+                    grew = merged = True
+            if grew:
                 _refit(a, offsets, cfg)
             i += 1
     return map_lines

@@ -101,7 +101,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
             rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
         ctx.progress(segment_id, chain[c] + 1, n_frames)
     with unit_of_work(ctx.sessions) as s:
-        seg = repo.get(s, segment_id)
+        seg = repo.get(s, segment_id, lock=True)
         if seg is None or seg.status in FINAL:  # deleted while it was being detected
             return "missing" if seg is None else seg.status
         repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows, driven_path(world))

@@ -44,10 +44,19 @@ class Lanelet:
 def pair_lanelets(lines: list[np.ndarray], categories: list[int]) -> list[Lanelet]:
     """A lanelet for each line and its nearest neighbour on the left a lane's width away."""
     out, paired = [], set()
+    boxes = np.array([np.concatenate([ln[:, :2].min(0), ln[:, :2].max(0)]) for ln in lines])
+    reach = LANE_WIDTH_M[1]
     for i, line in enumerate(lines):
         frame = StationFrame(line)
         best = None
-        for j, other in enumerate(lines):
+        close = (
+            (boxes[:, 0] <= boxes[i, 2] + reach)
+            & (boxes[:, 2] >= boxes[i, 0] - reach)
+            & (boxes[:, 1] <= boxes[i, 3] + reach)
+            & (boxes[:, 3] >= boxes[i, 1] - reach)
+        )
+        for j in np.flatnonzero(close):
+            other = lines[j]
             if j == i:
                 continue
             s, d = frame.project(other)

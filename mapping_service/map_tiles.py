@@ -10,7 +10,7 @@ import json
 
 import mapbox_vector_tile
 import numpy as np
-from shapely.geometry import LineString, box
+from shapely.geometry import LineString, MultiLineString, box
 from sqlalchemy import text
 from sqlalchemy.orm import Session
 
@@ -24,12 +24,12 @@ PROPERTIES = "id, category, n_observations, n_contributors, n_devices, sigma_m, 
 POSTGIS = f"""
 WITH bounds AS (SELECT ST_TileEnvelope(:z, :x, :y) AS env),
 rows AS (
-  SELECT {", ".join("m." + p.strip() for p in PROPERTIES.split(","))},
+  SELECT m.id AS fid, {", ".join("m." + p.strip() for p in PROPERTIES.split(","))},
          ST_AsMVTGeom(ST_Transform(m.geom, 3857), bounds.env, {EXTENT}, {BUFFER}, true) AS geom
   FROM map_lanes m, bounds
   WHERE m.published AND ST_Intersects(m.geom, ST_Transform(bounds.env, 4326))
 )
-SELECT ST_AsMVT(rows, '{LAYER}', {EXTENT}, 'geom') FROM rows WHERE geom IS NOT NULL
+SELECT ST_AsMVT(rows, '{LAYER}', {EXTENT}, 'geom', 'fid') FROM rows WHERE geom IS NOT NULL
 """
 
 
@@ -56,6 +56,15 @@ def lanes_tile(session: Session, z: int, x: int, y: int) -> bytes:
     return _encode_here(session, z, x, y)
 
 
+def _lines_only(clipped):
+    """The line parts of a clipped lane (a lane that only touches the box leaves points)."""
+    parts = [g for g in getattr(clipped, "geoms", [clipped]) if isinstance(g, LineString)]
+    parts = [g for g in parts if not g.is_empty and g.length > 0]
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else MultiLineString(parts)
+
+
 def _encode_here(session: Session, z: int, x: int, y: int) -> bytes:
     bounds = tile_bounds(z, x, y)
     pad = (bounds[2] - bounds[0]) * BUFFER / EXTENT
@@ -73,8 +82,8 @@ def _encode_here(session: Session, z: int, x: int, y: int) -> bytes:
     features = []
     for row in rows.mappings():
         c = np.asarray(json.loads(row["coordinates"]), dtype=float)
-        line = LineString(mercator_from_lonlat(c[:, 0], c[:, 1])).intersection(clip)
-        if line.is_empty:
+        line = _lines_only(LineString(mercator_from_lonlat(c[:, 0], c[:, 1])).intersection(clip))
+        if line is None:
             continue
         props = {k: v for k, v in row.items() if k != "coordinates" and v is not None}
         features.append({"geometry": line, "properties": props, "id": row["id"]})

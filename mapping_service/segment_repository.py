@@ -17,8 +17,10 @@ from mapping_service.db_models import (
 )
 
 
-def get(session: Session, segment_id: str) -> Segment | None:
-    return session.get(Segment, segment_id)
+def get(session: Session, segment_id: str, lock: bool = False) -> Segment | None:
+    """The segment; with ``lock`` its row is locked until the transaction ends (PostgreSQL's
+    ``FOR UPDATE``; SQLite's transactions hold the whole database's write lock already)."""
+    return session.get(Segment, segment_id, with_for_update=lock or None, populate_existing=lock)
 
 
 def find_by_content(session: Session, contributor_id: int, content_sha256: str) -> Segment | None:

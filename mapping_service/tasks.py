@@ -15,12 +15,13 @@ from mapping_service.database import unit_of_work
 from mapping_service.db_models import utcnow
 from mapping_service.lane_job import run_lanes
 from mapping_service.map_fusion_job import refuse_from, run_fusion
-from mapping_service.segment_service import Status
+from mapping_service.segment_service import FINAL, Status
 from mapping_service.stages import SegmentFailedError
 from mapping_service.worker_context import WorkerContext, worker_context
 
 log = logging.getLogger(__name__)
 RETRY_BASE_S = 5.0
+FUSE_TASK = "map.fuse_area"
 #: The task that moves a segment on from each non-final status.
 NEXT_TASK = {
     Status.UPLOADED: "calibration.fit_segment",
@@ -31,8 +32,11 @@ NEXT_TASK = {
 
 
 def _fail(ctx: WorkerContext, segment_id: str, reason: str) -> str:
-    log.warning("segment %s failed: %s", segment_id, reason)
     with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id, lock=True)
+        if seg is None or seg.status in FINAL:  # deleted (or finished) under the stage
+            return "missing" if seg is None else seg.status
+        log.warning("segment %s failed: %s", segment_id, reason)
         repo.set_status(s, segment_id, Status.FAILED, error=reason)
     return Status.FAILED
 
@@ -77,15 +81,23 @@ def refuse_area(self, segment_id: str) -> int:
     return refuse_from(worker_context(), segment_id)
 
 
+def _next_task(seg) -> str:
+    """What moves a stuck segment on: a segment whose lanes are all detected (and written)
+    waits for fusion, not for detection again."""
+    if seg.status == Status.DETECTING and seg.stage_total and seg.stage_done >= seg.stage_total:
+        return FUSE_TASK
+    return NEXT_TASK[Status(seg.status)]
+
+
 def reconcile(ctx: WorkerContext) -> list[str]:
     """Re-enqueues each segment stuck in a non-final status; returns their ids."""
     before = utcnow() - timedelta(seconds=ctx.settings.stuck_after_s)
     with unit_of_work(ctx.sessions) as s:
-        stuck = [(seg.id, seg.status) for seg in repo.stuck(s, list(NEXT_TASK), before)]
+        stuck = [(seg.id, _next_task(seg)) for seg in repo.stuck(s, list(NEXT_TASK), before)]
         for seg_id, _ in stuck:
             repo.touch(s, seg_id)  # so that it is re-enqueued once per period
-    for seg_id, status in stuck:
-        ctx.dispatcher.send(NEXT_TASK[Status(status)], seg_id)
+    for seg_id, task in stuck:
+        ctx.dispatcher.send(task, seg_id)
     return [seg_id for seg_id, _ in stuck]
 
 

@@ -43,7 +43,8 @@ def feature(dialect: str, r: str) -> str:
     parts.append(f"',\"sigma_m\":' || COALESCE({sigma} || '', 'null')")
     parts.append(f"',\"confidence\":' || {ROUND[dialect].format(f'{r}.confidence', 4)}")
     for name in ("first_seen", "last_seen", "updated_at"):
-        parts.append(f"',\"{name}\":\"' || {TIME[dialect].format(f'{r}.{name}')} || '\"'")
+        when = TIME[dialect].format(f"{r}.{name}")
+        parts.append(f"',\"{name}\":' || COALESCE('\"' || {when} || '\"', 'null')")
     return (
         f'\'{{"type":"Feature","id":\' || {r}.id || \',"geometry":{{"type":"LineString",'
         f'"coordinates":\' || {r}.coordinates || \'}},"properties":{{"id":\' || {r}.id || '
@@ -53,7 +54,6 @@ def feature(dialect: str, r: str) -> str:
 
 
 def upgrade() -> None:
-    now = sa.text("CURRENT_TIMESTAMP")
     with op.batch_alter_table("segments") as batch:
         for name in ("min_lon", "min_lat", "max_lon", "max_lat"):
             batch.add_column(sa.Column(name, sa.Float))
@@ -61,8 +61,11 @@ def upgrade() -> None:
     op.add_column("map_lanes", sa.Column("n_detections", sa.Integer, server_default="1"))
     op.add_column("map_lanes", sa.Column("n_devices", sa.Integer, server_default="1"))
     op.add_column("map_lanes", sa.Column("sigma_m", sa.Float))
-    op.add_column("map_lanes", sa.Column("first_seen", sa.DateTime(True), server_default=now))
-    op.add_column("map_lanes", sa.Column("last_seen", sa.DateTime(True), server_default=now))
+    # No CURRENT_TIMESTAMP default: SQLite adds no column with a non-constant default to a
+    # table with rows. Existing lanes were first and last seen when they were last written.
+    op.add_column("map_lanes", sa.Column("first_seen", sa.DateTime(True)))
+    op.add_column("map_lanes", sa.Column("last_seen", sa.DateTime(True)))
+    op.execute("UPDATE map_lanes SET first_seen = updated_at, last_seen = updated_at")
     op.add_column(
         "map_lanes", sa.Column("published", sa.Boolean, nullable=False, server_default=sa.false())
     )
@@ -94,6 +97,10 @@ def upgrade() -> None:
         ),
     )
     op.create_index("ix_traversal_lines_segment_id", "traversal_lines", ["segment_id"])
+    # The one-to-one lanes (an observation each) would never pass the publication gate and
+    # have no sources to be replaced by: they go. Segments mapped before this migration have
+    # no driven path, so they take part in fusion once their lane stage has run again.
+    op.execute("DELETE FROM map_lanes WHERE source_observation_id IS NOT NULL")
     _feature_triggers(feature, WRITTEN)
 
 

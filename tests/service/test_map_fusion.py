@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from sqlalchemy import text
+from sqlalchemy import bindparam, text
 
 from geometry.geodesy import LocalENU
 from mapping_service import map_fusion_job
@@ -123,6 +123,7 @@ def test_deleting_a_contributor_removes_their_lanes_and_fuses_again(service):
         run_fusion(service.ctx, seg_id)
     before = published(service)
     assert len(before) == 7 and all(f["properties"]["n_contributors"] == 2 for f in before)
+    assert row_count(service, "traversal_lines") > 0 and row_count(service, "calibrations") == 6
     service.queued("map")
 
     r = service.client.delete("/contributors/me/data", headers=service.auth())
@@ -141,9 +142,17 @@ def test_deleting_a_contributor_removes_their_lanes_and_fuses_again(service):
     st = service.client.get(f"/segments/{mine[0]}", headers=service.auth()).json()
     assert st["status"] == "deleted" and st["device_id"] is None
     with service.sessions() as s:
-        left = s.execute(text("SELECT count(*) FROM lane_observations WHERE segment_id = :i"),
-                         {"i": mine[0]}).scalar_one()  # fmt: skip
-    assert left == 0
+        for table in ("lane_observations", "traversal_lines", "calibrations", "map_lane_sources"):
+            left = s.execute(
+                text(f"SELECT count(*) FROM {table} WHERE segment_id IN :ids").bindparams(
+                    bindparam("ids", expanding=True)
+                ),
+                {"ids": mine},
+            )
+            assert left.scalar_one() == 0, table
+        row = s.execute(text("SELECT path, min_lon, device_id FROM segments WHERE id = :i"),
+                        {"i": mine[0]}).one()  # fmt: skip
+    assert tuple(row) == (None, None, None)
     assert len(blob_files(service.settings)) == 2 * len(theirs)  # only theirs are left
 
 

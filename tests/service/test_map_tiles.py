@@ -46,6 +46,7 @@ def test_a_tile_over_known_lanes_holds_them(service):
     layer = mapbox_vector_tile.decode(r.content)["lanes"]
     assert layer["extent"] == 4096
     found = {f["properties"]["id"]: f for f in layer["features"]}
+    assert all(f["id"] == f["properties"]["id"] for f in layer["features"])  # the feature id too
     assert set(found) == {lanes[0], lanes[1]}  # the candidate and the far lane are not in it
     f = found[lanes[0]]
     assert f["properties"]["n_observations"] == 4 and f["properties"]["category"] == 1

@@ -111,7 +111,8 @@ def test_a_worker_killed_mid_segment_is_finished_after_restart_without_duplicate
     final = client.wait(seg_id, timeout_s=300)
     assert final["status"] == "mapped", env.log("worker-again")
     _, (n_obs, n_map) = _segment_row(env, seg_id)
-    assert n_obs == n_map == 2 * len(range(0, 60, 5))  # each detected frame's 2 lanes, once
+    assert n_obs == 2 * len(range(0, 60, 5))  # each detected frame's 2 lanes, once
+    assert 0 < n_map < n_obs  # fused: lanes followed through the frames that saw them
     lanes = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     keys = [(f["properties"]["frame_index"], f["properties"]["lane_index"]) for f in lanes]
     assert len(set(keys)) == len(keys) == n_obs

@@ -1,6 +1,7 @@
 """One traversal's lines, from the lanes its frames detected. Each detection alone is noisy
-(the shipped tiny detector: about 0.8 m of lateral scatter, frame to frame nearly independent),
-so lines are found where many detections agree: every detection point is placed along the
+(the shipped tiny detector: 0.74 m of lateral scatter, nearly independent from frame to frame,
+by ``benchmarks/map_quality_diagnosis.py``), so lines are found where many detections agree:
+every detection point is placed along the
 vehicle's own path, as ``(s, d)``, the lateral spread of the points is summed in short windows
 along the path (a kernel density), its peaks are the lines there, and peaks in successive
 windows are linked into tracks. Each track is then the robust mean of the points that lie
@@ -27,8 +28,8 @@ RANGE_HALF_WEIGHT_M = 30.0
 WINDOW_M, STEP_M = 15.0, 5.0
 #: The lateral grid (m) the density is summed on, its reach either side and its bandwidth.
 #: These and the peak limits were chosen on benchmarks/map_quality.py's recordings, by the
-#: error of the lines against the true ones once each 60 m piece is shifted onto them (0.64 m
-#: median with a 0.3 m bandwidth, peaks above 15 % and 1.2 m apart, 3 detections; 0.52 m so).
+#: error of each traversal's lines against the true ones once shifted onto them (a wider
+#: bandwidth and fewer, further apart peaks than first tried: 0.5 m, 30 %, 1.5 m).
 GRID_M, REACH_M, BANDWIDTH_M = 0.1, 15.0, 0.5
 #: A peak needs this share of the window's highest and this lateral distance to the next.
 PEAK_SHARE, PEAK_SEPARATION_M = 0.3, 1.5

@@ -24,9 +24,13 @@ from mapping_service.fusion_model import (
     TraversalLine,
 )
 from mapping_service.line_fusion import StationMean, matches, station_mean
-from mapping_service.offset_gauge import local_gauge
 from mapping_service.traversal_lines import traversal_lines
-from mapping_service.traversal_offsets import MapPoints, refine_offset, search_offset
+from mapping_service.traversal_offsets import (
+    MapPoints,
+    local_gauge,
+    refine_offset,
+    search_offset,
+)
 
 #: A traversal line's support is capped here, so that every traversal counts about once.
 SUPPORT_CAP = 2.0

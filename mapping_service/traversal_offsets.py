@@ -3,7 +3,12 @@ traversal saw by about the same metres, so it is estimated from all of its lines
 removed before they are averaged with others. A coarse search over shifts (robust to the
 half of the lines another lane's markings would also fit) is followed by point-to-line least
 squares on the points that lie near the map; a Gaussian prior keeps shifts small where the
-lines leave one direction free (a straight road says nothing about along-road offsets)."""
+lines leave one direction free (a straight road says nothing about along-road offsets).
+
+Where the fused map then sits: with no surveyed reference, the fleet's average is the best
+estimate of where the road is, and it should be so locally: ``local_gauge`` takes from each
+traversal's offset the weighted mean offset of the traversals around it, so that the offsets
+(not the map) carry the GPS errors."""
 
 from __future__ import annotations
 
@@ -99,3 +104,27 @@ def refine_offset(
         b = -(n * (w * r)[:, None]).sum(0) - lam * 1e-2 * near.sum() * o
         o = o + np.linalg.solve(A, b)
     return o
+
+
+#: The reach (m, a Gaussian's sigma) of the local average the offsets are centred on.
+GAUGE_RADIUS_M = 60.0
+
+
+def local_gauge(
+    offsets: dict[str, np.ndarray], centres: dict[str, np.ndarray], weights: dict[str, float]
+) -> dict[str, np.ndarray]:
+    """The offsets less the Gaussian-weighted mean offset of the traversals around each (by
+    the distance between their weighted centres)."""
+    ids = sorted(weights)
+    if not ids:
+        return offsets
+    c = np.array([centres[k] for k in ids])
+    o = np.array([offsets[k] for k in ids])
+    w = np.array([weights[k] for k in ids])
+    d2 = ((c[:, None, :] - c[None, :, :]) ** 2).sum(-1)
+    kernel = np.exp(-d2 / (2 * GAUGE_RADIUS_M**2)) * w[None, :]
+    mean = kernel @ o / np.maximum(kernel.sum(1, keepdims=True), 1e-12)
+    out = dict(offsets)
+    for i, k in enumerate(ids):
+        out[k] = o[i] - mean[i]
+    return out

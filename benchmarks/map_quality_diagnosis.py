@@ -43,8 +43,11 @@ def load(enu):
         segs = list(s.scalars(select(Segment).where(Segment.path.is_not(None))))
         ids = [g.id for g in segs]
         obs, verdicts = repo.observations(s, ids, "1"), repo.verdicts(s, ids)
-        out = [rows.traversal(g, verdicts.get(g.id), [o for o in obs if o.segment_id == g.id], enu)
-               for g in segs]  # fmt: skip
+        out = [
+            rows.with_lanes(rows.traversal(g, verdicts.get(g.id)), g,
+                            [o for o in obs if o.segment_id == g.id], enu)
+            for g in segs
+        ]  # fmt: skip
     engine.dispose()
     return out
 

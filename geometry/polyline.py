@@ -1,4 +1,5 @@
-"""Polylines: resampling by y (with visibility) and by arc length, and distances between them.
+"""Polylines: resampling by y (with visibility) and by arc length, distances between them and
+their bounding boxes. (Station coordinates along a line are ``geometry.station_frame``.)
 
 A polyline is an ``(N, D)`` array of points, D = 2 or 3, in order along the line.
 """
@@ -88,20 +89,18 @@ def point_to_polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.n
     return _nearest_on_segments(points, polyline)[2]
 
 
-def project_onto_polyline(
-    points: np.ndarray, polyline: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(s, d)`` of each 2D point ``(N, 2)``: the arc length along the polyline ``(M, 2)`` of
-    its nearest point, and its signed distance from it, positive to the left of the
-    polyline's direction."""
-    line = np.asarray(polyline, dtype=float)[:, :2]
+def bounding_box(points: np.ndarray) -> np.ndarray:
+    """``(4,)`` min x, min y, max x, max y of the points' first two coordinates."""
     pts = np.asarray(points, dtype=float)[:, :2]
-    k, t, dist = _nearest_on_segments(pts, line)
-    seg = line[1:] - line[:-1]
-    s = arc_length(line)[k] + t * np.linalg.norm(seg[k], axis=1)
-    rel = pts - line[k]
-    side = np.sign(seg[k, 0] * rel[:, 1] - seg[k, 1] * rel[:, 0])
-    return s, np.where(side == 0, 1.0, side) * dist
+    return np.concatenate([pts.min(0), pts.max(0)])
+
+
+def boxes_near(box: np.ndarray, boxes: np.ndarray, margin: float) -> np.ndarray:
+    """The indices of ``boxes`` ``(N, 4)`` that come within ``margin`` of ``box``."""
+    b = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    ok = (b[:, 0] <= box[2] + margin) & (b[:, 2] >= box[0] - margin)
+    ok &= (b[:, 1] <= box[3] + margin) & (b[:, 3] >= box[1] - margin)
+    return np.flatnonzero(ok)
 
 
 def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:

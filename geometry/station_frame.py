@@ -73,9 +73,3 @@ class StationFrame:
         left = np.stack([-unit[:, 1], unit[:, 0]], axis=1)
         d = np.asarray(d, dtype=float)[..., None]
         return self.dense[seg] + along[:, None] * unit + d * left
-
-    def normal(self, s: np.ndarray) -> np.ndarray:
-        """The unit normal ``(N, 2)`` pointing left at stations ``s``."""
-        seg = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self._unit) - 1)
-        unit = self._unit[seg]
-        return np.stack([-unit[:, 1], unit[:, 0]], axis=1)

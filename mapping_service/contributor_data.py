@@ -54,8 +54,7 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     neighbours = [
         s for s in fusion_repo.component(session, segs, [Status.MAPPED]) if s.id not in set(ids)
     ]
-    lanes = fusion_repo.lanes_of(session, ids)
-    fusion_repo.replace_lanes(session, ids, [])
+    n_lanes = fusion_repo.replace_lanes(session, ids, [])
     n_obs = session.execute(delete(LaneObservation).where(LaneObservation.segment_id.in_(ids)))
     session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(ids)))
     session.execute(delete(Calibration).where(Calibration.segment_id.in_(ids)))
@@ -74,7 +73,7 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
         if n.id not in covered:
             seeds.append(n.id)
             covered |= {s.id for s in fusion_repo.component(session, [n], [Status.MAPPED])}
-    return Forgotten(len(ids), n_obs.rowcount or 0, len(lanes), seeds, blobs)
+    return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, seeds, blobs)
 
 
 def finish(forgotten: Forgotten, store: BlobStore, dispatcher) -> None:

@@ -5,30 +5,17 @@ the service's database."""
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from mapping_service.api_errors import ApiError
 from mapping_service.lanelet2_export import geojson_collection, lanelet2_osm
-from mapping_service.map_repository import lanes_in_bbox
+from mapping_service.map_repository import all_lanes_in_bbox
 from mapping_service.map_service import parse_bbox
-
-PAGE = 1000
-
-
-def map_features(session, box, candidates: bool) -> list[dict]:
-    out, after = [], 0
-    while True:
-        rows = lanes_in_bbox(session, box, PAGE, after, candidates=candidates)
-        out += [json.loads(r.geojson) for r in rows]
-        if len(rows) < PAGE:
-            return out
-        after = rows[-1].id
 
 
 def export_text(session, box, fmt: str, candidates: bool = False) -> tuple[str, str]:
     """The file's text and a line saying what it holds."""
-    features = map_features(session, box, candidates)
+    features = all_lanes_in_bbox(session, box, candidates)
     if fmt == "lanelet2":
         text, n_lanelets = lanelet2_osm(features)
         return text, f"{len(features)} lane lines, {n_lanelets} lanelets"

@@ -132,9 +132,9 @@ def lanes_of(session: Session, segment_ids: list[str]) -> list[int]:
 
 def replace_lanes(
     session: Session, segment_ids: list[str], lanes: list[tuple[MapLane, list[str]]]
-) -> None:
+) -> int:
     """The map lanes made from any of ``segment_ids`` give way to ``lanes`` (each with the
-    segments it came from)."""
+    segments it came from); returns how many lanes went."""
     old = lanes_of(session, segment_ids)
     if old:
         session.execute(delete(MapLaneSource).where(MapLaneSource.map_lane_id.in_(old)))
@@ -143,3 +143,4 @@ def replace_lanes(
         session.add(lane)
         session.flush()
         session.add_all(MapLaneSource(map_lane_id=lane.id, segment_id=s) for s in sources)
+    return len(old)

@@ -3,6 +3,7 @@ a ``Traversal``, its ``TraversalLine`` s to stored rows and back, and fused lane
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -42,19 +43,25 @@ def to_geojson(enu: LocalENU, points: np.ndarray) -> tuple[str, np.ndarray]:
     return json.dumps(coords, separators=(",", ":")), lat_lon_h
 
 
-def traversal(seg: Segment, verdict: str | None, rows: list[LaneObservation], enu) -> Traversal:
+def traversal(seg: Segment, verdict: str | None) -> Traversal:
+    """The segment as fusion sees it, without its detections (``with_lanes`` adds them)."""
     return Traversal(
         segment_id=seg.id,
         contributor_id=seg.contributor_id,
         device_id=seg.device_id or f"contributor-{seg.contributor_id}",
         seen_at=seg.recorded_at or seg.created_at,
         weight=VERDICT_WEIGHT.get(verdict or "", 0.5),
-        lanes=tuple(
-            FrameLane(to_enu(enu, r.coordinates), r.category, r.confidence, r.frame_index)
-            for r in rows
-        ),
-        path=to_enu(enu, seg.path) if seg.path else None,
+        lanes=(),
     )
+
+
+def with_lanes(trav: Traversal, seg: Segment, rows: list[LaneObservation], enu) -> Traversal:
+    """The traversal with its detections and its driven path, in ``enu``."""
+    lanes = tuple(
+        FrameLane(to_enu(enu, r.coordinates), r.category, r.confidence, r.frame_index) for r in rows
+    )
+    path = to_enu(enu, seg.path) if seg.path else None
+    return dataclasses.replace(trav, lanes=lanes, path=path)
 
 
 def line_rows(lines: list[TraversalLine], enu: LocalENU, version: str) -> list[TraversalLineRow]:

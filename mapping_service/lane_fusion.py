@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geometry.polyline import bounding_box, boxes_near
 from geometry.station_frame import StationFrame
 from mapping_service.fusion_model import (
     FusedLane,
@@ -48,8 +49,7 @@ class _MapLine:
     def box(self) -> np.ndarray:
         """``(4,)`` min x, min y, max x, max y of the line (cached until the frame changes)."""
         if getattr(self, "_box_of", None) is not self.frame:
-            d = self.frame.dense
-            self._box, self._box_of = np.concatenate([d.min(0), d.max(0)]), self.frame
+            self._box, self._box_of = bounding_box(self.frame.dense), self.frame
         return self._box
 
 
@@ -99,7 +99,7 @@ def _associate(order, lines, offsets, cfg: FusionConfig, prior=None) -> list[_Ma
         for line in own:
             pts = _shifted(line, o)
             best, lateral = None, np.inf
-            for k in _near_boxes(pts, [m.box for m in map_lines]):
+            for k in _near(pts, map_lines):
                 m = map_lines[k]
                 ov = matches(m.frame, pts, cfg.map_match_m, cfg.match_heading_deg,
                              cfg.match_overlap_m)  # fmt: skip
@@ -151,7 +151,7 @@ def _merge_duplicates(map_lines: list[_MapLine], offsets, cfg: FusionConfig) -> 
         i = 0
         while i < len(map_lines):
             a, grew = map_lines[i], False
-            near = _near_boxes(a.frame.dense, [m.box for m in map_lines[i + 1 :]])
+            near = _near(a.frame.dense, map_lines[i + 1 :])
             for j in sorted((i + 1 + k for k in near), reverse=True):
                 b = map_lines[j]
                 if b.pieces and _same_line(a, b, cfg):
@@ -164,19 +164,11 @@ def _merge_duplicates(map_lines: list[_MapLine], offsets, cfg: FusionConfig) -> 
     return map_lines
 
 
-def _near_boxes(points: np.ndarray, boxes: list[np.ndarray], margin: float = 6.0) -> list[int]:
-    """The indices of ``boxes`` that come within ``margin`` of the box of ``points``."""
-    if not boxes:
+def _near(points: np.ndarray, map_lines: list[_MapLine], margin: float = 6.0) -> list[int]:
+    """The indices of the map lines whose boxes come within ``margin`` of the points' box."""
+    if not map_lines:
         return []
-    lo, hi = points[:, :2].min(0) - margin, points[:, :2].max(0) + margin
-    boxes = np.array(boxes)
-    ok = (
-        (boxes[:, 0] <= hi[0])
-        & (boxes[:, 2] >= lo[0])
-        & (boxes[:, 1] <= hi[1])
-        & (boxes[:, 3] >= lo[1])
-    )
-    return np.flatnonzero(ok).tolist()
+    return boxes_near(bounding_box(points), np.array([m.box for m in map_lines]), margin).tolist()
 
 
 def fuse(

@@ -16,6 +16,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from geometry.geodesy import LocalENU
+from geometry.polyline import bounding_box, boxes_near
 from geometry.station_frame import StationFrame
 
 #: Two lines are the bounds of one lane when this far apart (m) over at least ``MIN_SHARED_M``.
@@ -44,18 +45,11 @@ class Lanelet:
 def pair_lanelets(lines: list[np.ndarray], categories: list[int]) -> list[Lanelet]:
     """A lanelet for each line and its nearest neighbour on the left a lane's width away."""
     out, paired = [], set()
-    boxes = np.array([np.concatenate([ln[:, :2].min(0), ln[:, :2].max(0)]) for ln in lines])
-    reach = LANE_WIDTH_M[1]
+    boxes = np.array([bounding_box(ln) for ln in lines])
     for i, line in enumerate(lines):
         frame = StationFrame(line)
         best = None
-        close = (
-            (boxes[:, 0] <= boxes[i, 2] + reach)
-            & (boxes[:, 2] >= boxes[i, 0] - reach)
-            & (boxes[:, 1] <= boxes[i, 3] + reach)
-            & (boxes[:, 3] >= boxes[i, 1] - reach)
-        )
-        for j in np.flatnonzero(close):
+        for j in boxes_near(boxes[i], boxes, LANE_WIDTH_M[1]):
             other = lines[j]
             if j == i:
                 continue

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from geometry.polyline import arc_length
 from geometry.station_frame import StationFrame
 
 #: Robust-mean iterations (Huber weights, each from the previous mean).
@@ -50,7 +51,7 @@ def matches(frame: StationFrame, points: np.ndarray, lateral_m, heading_deg, ove
     o = overlap(frame, points)
     if o is None or o.lateral_m > lateral_m or o.angle_rad > np.radians(heading_deg):
         return None
-    shorter = min(frame.length, float(np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1).sum()))
+    shorter = min(frame.length, float(arc_length(points[:, :2])[-1]))
     return o if o.length_m >= min(overlap_m, 0.5 * shorter) else None
 
 

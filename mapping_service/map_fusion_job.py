@@ -57,15 +57,17 @@ def _read(session: Session, seeds: list[Segment]) -> _Area:
     lines = {k: [rows.line_of(r, enu) for r in v] for k, v in stored.items()}
     missing_ids = [i for i in ids if i not in stored]
     obs = fusion_repo.observations(session, missing_ids, PIPELINE_VERSION) if missing_ids else []
+    metas = {s.id: rows.traversal(s, verdicts.get(s.id)) for s in area}
+    by_segment: dict[str, list] = {}
+    for o in obs:
+        by_segment.setdefault(o.segment_id, []).append(o)
     missing = []
     for seg in area:
-        if seg.id in missing_ids:
-            own = [o for o in obs if o.segment_id == seg.id]
-            if own:
-                local = rows.anchor([seg])
-                missing.append((rows.traversal(seg, verdicts.get(seg.id), own, local), local))
-    metas = [rows.traversal(s, verdicts.get(s.id), [], enu) for s in area]
-    return _Area(_key(area), ids, enu, metas, lines, missing)
+        own = by_segment.get(seg.id)
+        if own:
+            local = rows.anchor([seg])
+            missing.append((rows.with_lanes(metas[seg.id], seg, own, local), local))
+    return _Area(_key(area), ids, enu, list(metas.values()), lines, missing)
 
 
 def _compute(area: _Area, settings: Settings):

@@ -10,6 +10,7 @@ only joins them."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 from sqlalchemy import text
@@ -68,3 +69,18 @@ def lanes_in_bbox(
         where += " AND m.category = :category"
     sql = select + where + " ORDER BY m.id LIMIT :n"
     return [MapFeature(*r) for r in session.execute(text(sql), params)]
+
+
+#: Rows fetched per query when a caller wants the whole box (exports, tiles).
+PAGE = 1000
+
+
+def all_lanes_in_bbox(session: Session, box: BBox, candidates: bool = False) -> list[dict]:
+    """Every map lane touching ``box``, as parsed GeoJSON Features, page by page."""
+    out, after = [], 0
+    while True:
+        rows = lanes_in_bbox(session, box, PAGE, after, candidates=candidates)
+        out += [json.loads(r.geojson) for r in rows]
+        if len(rows) < PAGE:
+            return out
+        after = rows[-1].id

@@ -1,12 +1,10 @@
 """The published map as Mapbox Vector Tiles (layer ``lanes``, extent 4096, 64 units of buffer),
 for MapLibre, deck.gl or QGIS. PostGIS encodes them itself (``ST_AsMVTGeom`` over
-``ST_TileEnvelope``, then ``ST_AsMVT``); on SQLite the lanes in the tile's box are clipped and
-encoded here with ``mapbox-vector-tile``. Only zoom 14 and closer: further out a tile would
-hold a whole region's lanes, too small to draw."""
+``ST_TileEnvelope``, then ``ST_AsMVT``); on SQLite the lanes the map's own box query finds
+are clipped and encoded here with ``mapbox-vector-tile``. Only zoom 14 and closer: further out
+a tile would hold a whole region's lanes, too small to draw."""
 
 from __future__ import annotations
-
-import json
 
 import mapbox_vector_tile
 import numpy as np
@@ -15,16 +13,19 @@ from sqlalchemy import text
 from sqlalchemy.orm import Session
 
 from geometry.web_mercator import lonlat_from_mercator, mercator_from_lonlat, tile_bounds
+from mapping_service.map_repository import BBox, all_lanes_in_bbox
 
 MIN_ZOOM, MAX_ZOOM = 14, 22
 EXTENT, BUFFER = 4096, 64
 LAYER = "lanes"
-PROPERTIES = "id, category, n_observations, n_contributors, n_devices, sigma_m, confidence"
+TILE_PROPERTIES = (
+    "id", "category", "n_observations", "n_contributors", "n_devices", "sigma_m", "confidence",
+)  # fmt: skip
 
 POSTGIS = f"""
 WITH bounds AS (SELECT ST_TileEnvelope(:z, :x, :y) AS env),
 rows AS (
-  SELECT m.id AS fid, {", ".join("m." + p.strip() for p in PROPERTIES.split(","))},
+  SELECT m.id AS fid, {", ".join("m." + p for p in TILE_PROPERTIES)},
          ST_AsMVTGeom(ST_Transform(m.geom, 3857), bounds.env, {EXTENT}, {BUFFER}, true) AS geom
   FROM map_lanes m, bounds
   WHERE m.published AND ST_Intersects(m.geom, ST_Transform(bounds.env, 4326))
@@ -70,23 +71,16 @@ def _encode_here(session: Session, z: int, x: int, y: int) -> bytes:
     pad = (bounds[2] - bounds[0]) * BUFFER / EXTENT
     padded = (bounds[0] - pad, bounds[1] - pad, bounds[2] + pad, bounds[3] + pad)
     (lon0, lat0), (lon1, lat1) = lonlat_from_mercator(np.array([padded[:2], padded[2:]]))
-    rows = session.execute(
-        text(
-            f"SELECT {PROPERTIES}, coordinates FROM map_lanes WHERE published AND id IN "
-            "(SELECT id FROM map_lanes_rtree WHERE min_lon <= :c AND max_lon >= :a "
-            "AND min_lat <= :d AND max_lat >= :b) ORDER BY id"
-        ),
-        {"a": lon0, "b": lat0, "c": lon1, "d": lat1},
-    )
     clip = box(*padded)
     features = []
-    for row in rows.mappings():
-        c = np.asarray(json.loads(row["coordinates"]), dtype=float)
+    for lane in all_lanes_in_bbox(session, BBox(lon0, lat0, lon1, lat1)):
+        c = np.asarray(lane["geometry"]["coordinates"], dtype=float)
         line = _lines_only(LineString(mercator_from_lonlat(c[:, 0], c[:, 1])).intersection(clip))
         if line is None:
             continue
-        props = {k: v for k, v in row.items() if k != "coordinates" and v is not None}
-        features.append({"geometry": line, "properties": props, "id": row["id"]})
+        props = {k: lane["properties"][k] for k in TILE_PROPERTIES}
+        props = {k: v for k, v in props.items() if v is not None}
+        features.append({"geometry": line, "properties": props, "id": lane["id"]})
     if not features:
         return b""
     return mapbox_vector_tile.encode(

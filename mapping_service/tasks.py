@@ -13,7 +13,7 @@ from mapping_service.calibration_job import run_calibration
 from mapping_service.celery_app import celery_app
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import utcnow
-from mapping_service.lane_job import run_lanes
+from mapping_service.lane_job import MAP_TASK, run_lanes
 from mapping_service.map_fusion_job import refuse_from, run_fusion
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.stages import SegmentFailedError
@@ -21,7 +21,6 @@ from mapping_service.worker_context import WorkerContext, worker_context
 
 log = logging.getLogger(__name__)
 RETRY_BASE_S = 5.0
-FUSE_TASK = "map.fuse_area"
 #: The task that moves a segment on from each non-final status.
 NEXT_TASK = {
     Status.UPLOADED: "calibration.fit_segment",
@@ -85,7 +84,7 @@ def _next_task(seg) -> str:
     """What moves a stuck segment on: a segment whose lanes are all detected (and written)
     waits for fusion, not for detection again."""
     if seg.status == Status.DETECTING and seg.stage_total and seg.stage_done >= seg.stage_total:
-        return FUSE_TASK
+        return MAP_TASK
     return NEXT_TASK[Status(seg.status)]
 
 

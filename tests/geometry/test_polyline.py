@@ -47,10 +47,11 @@ def test_distances_golden():
     assert hausdorff_distance(a, c) == pytest.approx(2.0)
 
 
-def test_projection_gives_arc_length_and_signed_side():
-    from geometry.polyline import project_onto_polyline
+def test_boxes_near_a_box():
+    from geometry.polyline import bounding_box, boxes_near
 
-    line = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])  # east, then north
-    pts = np.array([[3.0, 2.0], [3.0, -1.5], [12.0, 4.0], [9.0, 6.0]])
-    s, d = project_onto_polyline(pts, line)
-    assert np.allclose(s, [3.0, 3.0, 14.0, 16.0]) and np.allclose(d, [2.0, -1.5, -2.0, 1.0])
+    box = bounding_box(np.array([[0.0, 0.0], [10.0, 2.0]]))
+    assert box.tolist() == [0.0, 0.0, 10.0, 2.0]
+    boxes = np.array([[11.0, 0.0, 12.0, 1.0], [20.0, 0.0, 21.0, 1.0], [-2.0, -1.0, -1.0, 0.0]])
+    assert boxes_near(box, boxes, 1.5).tolist() == [0, 2]
+    assert boxes_near(box, boxes, 0.5).tolist() == []

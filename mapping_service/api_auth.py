@@ -1,11 +1,12 @@
-"""Who is calling: an API key in ``Authorization: Bearer <key>`` or ``X-API-Key``."""
+"""Who is calling and what they may do: an API key in ``Authorization: Bearer <key>`` or
+``X-API-Key``, its scope (``api_keys.SCOPES``) and its request rate (``rate_limits``)."""
 
 from __future__ import annotations
 
 from fastapi import Request
 
 from mapping_service.api_errors import ApiError
-from mapping_service.api_keys import contributor_for_key
+from mapping_service.api_keys import allows, contributor_for_key
 from mapping_service.db_models import Contributor
 
 CHALLENGE = {"WWW-Authenticate": 'Bearer realm="lanemap"'}
@@ -19,7 +20,8 @@ def presented_key(request: Request) -> str | None:
     return request.headers.get("x-api-key") or None
 
 
-def require_contributor(request: Request, session) -> Contributor:
+def require_contributor(request: Request, session, scope: str = "upload") -> Contributor:
+    """The key's contributor, if the key is valid, has ``scope`` and is within its rate."""
     key = presented_key(request)
     if key is None:
         raise ApiError(
@@ -29,4 +31,7 @@ def require_contributor(request: Request, session) -> Contributor:
     contributor = contributor_for_key(session, key)
     if contributor is None:
         raise ApiError(401, "the API key is unknown or revoked", headers=CHALLENGE)
+    if not allows(contributor, scope):
+        raise ApiError(403, f"this key has no '{scope}' scope (it has {contributor.scopes})")
+    request.app.state.lanemap.limits.request(contributor.id)
     return contributor

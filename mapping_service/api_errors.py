@@ -10,13 +10,15 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from mapping_service.blob_store import BlobTooLargeError
+from mapping_service.blob_store import BlobTooLargeError, StorageFullError
+from mapping_service.rate_limits import LimitExceededError
 from mapping_service.segment_service import IdempotencyConflictError
 from mapping_service.upload_checks import UploadRejectedError
 
 log = logging.getLogger(__name__)
-NAMES = {400: "bad_request", 401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
-         409: "not_ready", 413: "too_large", 422: "invalid", 503: "unavailable"}  # fmt: skip
+NAMES = {400: "bad_request", 401: "unauthorized", 403: "forbidden", 404: "not_found",
+         405: "method_not_allowed", 409: "not_ready", 413: "too_large", 422: "invalid",
+         429: "too_many_requests", 503: "unavailable", 507: "insufficient_storage"}  # fmt: skip
 
 
 class ApiError(Exception):
@@ -35,6 +37,15 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def api_error(_: Request, exc: ApiError):
         return error_response(exc.code, exc.message, exc.field, exc.headers, **exc.extra)
+
+    @app.exception_handler(LimitExceededError)
+    async def limited(_: Request, exc: LimitExceededError):
+        return error_response(429, str(exc), headers={"Retry-After": str(exc.retry_after_s)})
+
+    @app.exception_handler(StorageFullError)
+    async def full(_: Request, exc: StorageFullError):
+        log.error("the blob store is full: uploads are refused")
+        return error_response(507, exc.strerror, headers={"Retry-After": "600"})
 
     @app.exception_handler(UploadRejectedError)
     async def rejected(_: Request, exc: UploadRejectedError):

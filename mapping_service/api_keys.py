@@ -12,7 +12,16 @@ from dataclasses import dataclass
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from mapping_service.db_models import Contributor
+from mapping_service.db_models import Contributor, utcnow
+
+#: What a key may do. ``upload``: send segments and see and delete one's own; ``read``: the
+#: map, where it needs a key; ``admin``: everything, anyone's segments and raw data, and keys.
+SCOPES = ("upload", "read", "admin")
+DEFAULT_SCOPES = ("upload", "read")
+
+
+class ScopeError(ValueError):
+    pass
 
 
 @dataclass(frozen=True)
@@ -26,13 +35,44 @@ def _sha256(key: str) -> str:
     return hashlib.sha256(key.encode()).hexdigest()
 
 
-def create_key(session: Session, name: str) -> NewKey:
+def parse_scopes(text: str | list[str] | tuple[str, ...]) -> tuple[str, ...]:
+    items = text.split(",") if isinstance(text, str) else list(text)
+    scopes = tuple(dict.fromkeys(s.strip() for s in items if s.strip()))
+    unknown = [s for s in scopes if s not in SCOPES]
+    if unknown or not scopes:
+        raise ScopeError(f"scopes are some of {', '.join(SCOPES)}; not {', '.join(unknown)}")
+    return scopes
+
+
+def scopes_of(row: Contributor) -> frozenset[str]:
+    return frozenset(row.scopes.split(","))
+
+
+def allows(row: Contributor, scope: str) -> bool:
+    granted = scopes_of(row)
+    return scope in granted or "admin" in granted
+
+
+def create_key(session: Session, name: str, scopes=DEFAULT_SCOPES) -> NewKey:
     prefix = secrets.token_hex(6)
     key = f"lm_{prefix}_{secrets.token_urlsafe(32)}"
-    row = Contributor(name=name, key_prefix=prefix, key_sha256=_sha256(key))
+    row = Contributor(
+        name=name, key_prefix=prefix, key_sha256=_sha256(key), scopes=",".join(parse_scopes(scopes))
+    )
     session.add(row)
     session.flush()
     return NewKey(row.id, name, key)
+
+
+def revoke_key(session: Session, contributor_id: int) -> bool:
+    """Revokes the contributor's key (their data stays); False if there is no such key. The
+    next request with it is refused: keys are looked up on every request, never cached."""
+    row = session.get(Contributor, contributor_id)
+    if row is None:
+        return False
+    if row.revoked_at is None:
+        row.revoked_at = utcnow()
+    return True
 
 
 def contributor_for_key(session: Session, key: str) -> Contributor | None:

@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from mapping_service.api_errors import install_error_handlers
 from mapping_service.blob_store import LocalBlobStore
 from mapping_service.database import engine_for, session_factory, unit_of_work
+from mapping_service.rate_limits import Limits, counters_for
 from mapping_service.settings import Settings, get_settings
 from mapping_service.worker_context import CeleryDispatcher, Dispatcher
 
@@ -27,9 +28,11 @@ class ServiceState:
     sessions: sessionmaker[Session]
     store: LocalBlobStore
     dispatcher: Dispatcher
+    limits: Limits
 
 
 def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None = None) -> FastAPI:
+    from mapping_service.routes_admin import router as admin
     from mapping_service.routes_contributors import router as contributors
     from mapping_service.routes_health import router as health
     from mapping_service.routes_map import router as map_router
@@ -43,11 +46,16 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
         dispatcher = CeleryDispatcher(make_celery(settings))
     engine = engine_for(settings.resolved_database_url)
     app = FastAPI(title="LaneMap", version="0.1.0", description=DESCRIPTION)
+    limits = Limits(
+        counters_for(settings.resolved_limits_url),
+        settings.key_requests_per_minute,
+        settings.key_daily_upload_bytes,
+    )
     app.state.lanemap = ServiceState(
-        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher
+        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher, limits
     )
     install_error_handlers(app)
-    for router in (segments, map_router, contributors, health):
+    for router in (segments, map_router, contributors, admin, health):
         app.include_router(router)
     return app
 

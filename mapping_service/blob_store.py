@@ -9,6 +9,8 @@ uploaded twice are one blob.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import hashlib
 import os
 import queue
@@ -26,6 +28,20 @@ class BlobTooLargeError(ValueError):
     def __init__(self, limit: int):
         super().__init__(f"the upload is larger than the limit of {limit} bytes")
         self.limit = limit
+
+
+class StorageFullError(OSError):
+    """The blob store's disk (or quota) is full: the upload is refused and nothing is kept."""
+
+    def __init__(self):
+        super().__init__(errno.ENOSPC, "the service's storage is full; try again later")
+
+
+FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+
+
+def _storage_error(err: BaseException) -> BaseException:
+    return StorageFullError() if isinstance(err, OSError) and err.errno in FULL else err
 
 
 @dataclass(frozen=True)
@@ -85,10 +101,14 @@ class LocalBlobWriter:
                 try:
                     self.digest.update(chunk)
                     self.out.write(chunk)
-                except BaseException as err:  # re-raised by commit on the caller's thread
-                    self.error = err
+                except BaseException as err:  # re-raised on the caller's thread
+                    self.error = _storage_error(err)
 
     def write(self, chunk: bytes) -> None:
+        if self.error is not None:  # the disk filled up: stop now, not at the end of the body
+            error = self.error
+            self.abort()
+            raise error
         self.size += len(chunk)
         if self.max_bytes is not None and self.size > self.max_bytes:
             self.abort()
@@ -105,9 +125,12 @@ class LocalBlobWriter:
             self._stop()
             if self.error is not None:
                 raise self.error
-            self.out.flush()
-            os.fsync(self.out.fileno())
-            self.out.close()
+            try:
+                self.out.flush()
+                os.fsync(self.out.fileno())
+                self.out.close()
+            except OSError as err:
+                raise _storage_error(err) from None
             hexdigest = self.digest.hexdigest()
             key = f"sha256/{hexdigest}"
             final = self.store.local_path(key)
@@ -120,7 +143,8 @@ class LocalBlobWriter:
     def abort(self) -> None:
         self.dropping = True
         self._stop()
-        self.out.close()
+        with contextlib.suppress(OSError):  # a buffer a full disk refused: dropped anyway
+            self.out.close()
         self.tmp.unlink(missing_ok=True)
 
 

@@ -60,6 +60,8 @@ class Contributor(Base):
     name: Mapped[str] = mapped_column(String(200))
     key_prefix: Mapped[str] = mapped_column(String(16), unique=True)
     key_sha256: Mapped[str] = mapped_column(String(64))
+    #: What the key may do: ``upload``, ``read``, ``admin`` (``api_keys.SCOPES``), comma-separated.
+    scopes: Mapped[str] = mapped_column(String(64), default="upload,read")
     created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
     revoked_at: Mapped[datetime | None] = mapped_column(UtcDateTime())
 

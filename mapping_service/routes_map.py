@@ -52,7 +52,7 @@ async def map_lanes(
     def page():  # the blocking part, in one trip to the thread pool
         with st.sessions() as session:
             if st.settings.map_requires_key:
-                require_contributor(request, session)
+                require_contributor(request, session, "read")
             return lanes_in_bbox(session, box, limit + 1, after, category, min_observations)
 
     rows = await run_in_threadpool(page)
@@ -87,7 +87,7 @@ async def map_tile(request: Request, z: int, x: int, y: int):
     def tile():
         with st.sessions() as session:
             if st.settings.map_requires_key:
-                require_contributor(request, session)
+                require_contributor(request, session, "read")
             return lanes_tile(session, z, x, y)
 
     try:

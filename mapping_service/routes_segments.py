@@ -5,12 +5,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Header, Request
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import FileResponse, JSONResponse, Response
 from sqlalchemy.orm import Session
 
 from mapping_service import segment_repository as repo
 from mapping_service.api_auth import require_contributor
 from mapping_service.api_errors import ApiError
+from mapping_service.api_keys import allows
 from mapping_service.app import ServiceState, SessionDep, state
 from mapping_service.blob_store import BlobTooLargeError
 from mapping_service.map_service import collection_json
@@ -19,7 +20,8 @@ from mapping_service.segment_service import Accepted, accept_upload, discard_blo
 from mapping_service.upload_stream import ReceivedUpload, receive_upload
 
 router = APIRouter(tags=["segments"])
-ERRORS = {c: {"model": ErrorBody} for c in (400, 401, 404, 409, 413, 422)}
+ERRORS = {c: {"model": ErrorBody} for c in (400, 401, 403, 404, 409, 413, 422, 429)}
+UPLOAD_ERRORS = {**ERRORS, 507: {"model": ErrorBody}}
 MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
 
 
@@ -37,6 +39,18 @@ def _contributor_id(st: ServiceState, request: Request) -> int:
         return require_contributor(request, session).id
 
 
+async def _counted(body, limits, contributor_id: int, every: int = 4 * 1024 * 1024):
+    """The body, its bytes counted against the key's daily quota as they arrive."""
+    pending = 0
+    async for chunk in body:
+        pending += len(chunk)
+        if pending >= every:
+            await run_in_threadpool(limits.upload_bytes, contributor_id, pending)
+            pending = 0
+        yield chunk
+    await run_in_threadpool(limits.upload_bytes, contributor_id, pending)
+
+
 def _discard(st: ServiceState):
     def discard(blob):
         with st.sessions() as session:
@@ -46,7 +60,7 @@ def _discard(st: ServiceState):
 
 
 @router.post(
-    "/segments", status_code=202, response_model=SegmentAccepted, responses=ERRORS,
+    "/segments", status_code=202, response_model=SegmentAccepted, responses=UPLOAD_ERRORS,
     summary="upload a dashcam video and its GPS track",
     description="multipart/form-data with the parts `video` (a video file), `gps` (GPX, CSV "
     "`t,lat,lon[,alt,speed,heading]`, NMEA 0183 RMC/GGA or GeoJSON with times) and optionally "
@@ -65,8 +79,13 @@ async def upload_segment(
         raise BlobTooLargeError(sum(limits.values()))
     if idempotency_key is not None and not 0 < len(idempotency_key) <= 200:
         raise ApiError(400, "an Idempotency-Key has 1 to 200 characters", "Idempotency-Key")
+    body = request.stream()
+    if length and length.isdigit():  # charged before reading: a spent quota costs no upload
+        await run_in_threadpool(st.limits.upload_bytes, contributor_id, int(length))
+    else:
+        body = _counted(body, st.limits, contributor_id)
     upload = await receive_upload(
-        request.headers.get("content-type", ""), request.stream(), st.store, limits, _discard(st)
+        request.headers.get("content-type", ""), body, st.store, limits, _discard(st)
     )
     accepted: Accepted = await run_in_threadpool(
         _accept, st, contributor_id, upload, idempotency_key
@@ -82,7 +101,8 @@ async def upload_segment(
 def _own_segment(request: Request, session: Session, segment_id: str):
     contributor = require_contributor(request, session)
     seg = repo.get(session, segment_id)
-    if seg is None or seg.contributor_id != contributor.id:  # others' segments are not shown
+    mine = seg is not None and seg.contributor_id == contributor.id
+    if not (mine or (seg is not None and allows(contributor, "admin"))):  # others' are hidden
         raise ApiError(404, f"no segment {segment_id} of yours", "segment_id")
     return seg
 
@@ -136,3 +156,34 @@ def segment_lanes(segment_id: str, request: Request, session: SessionDep):
             f'"coordinates":{o.coordinates}}},"properties":{props}}}'
         )
     return Response(collection_json(features), media_type="application/geo+json")
+
+
+def _raw(segment_id: str, part: str, request: Request, session: Session) -> FileResponse:
+    """Raw uploads go to the contributor who sent them and to ``admin`` keys only."""
+    seg = _own_segment(request, session, segment_id)
+    st = state(request)
+    key = seg.video_key if part == "video" else seg.gps_key
+    if seg.status == "deleted" or not st.store.exists(key):
+        raise ApiError(404, f"the segment's {part} has been deleted", "segment_id")
+    media = "video/mp4" if part == "video" else "application/octet-stream"
+    return FileResponse(st.store.local_path(key), media_type=media, filename=f"{seg.id}.{part}")
+
+
+RAW_DOC = "served to the contributor who uploaded it and to operators' `admin` keys only"
+
+
+@router.get(
+    "/segments/{segment_id}/video", response_class=FileResponse, description=RAW_DOC,
+    responses={**ERRORS, 200: {"content": {"video/mp4": {}}}}, summary="the uploaded video",
+)  # fmt: skip
+def segment_video(segment_id: str, request: Request, session: SessionDep):
+    return _raw(segment_id, "video", request, session)
+
+
+@router.get(
+    "/segments/{segment_id}/gps", response_class=FileResponse, description=RAW_DOC,
+    responses={**ERRORS, 200: {"content": {"application/octet-stream": {}}}},
+    summary="the uploaded GPS file",
+)  # fmt: skip
+def segment_gps(segment_id: str, request: Request, session: SessionDep):
+    return _raw(segment_id, "gps", request, session)

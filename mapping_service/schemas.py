@@ -99,3 +99,18 @@ class DataDeleted(BaseModel):
 class Health(BaseModel):
     status: str = Field(examples=["ok"])
     checks: dict[str, str] = Field(default_factory=dict, examples=[{"database": "ok"}])
+
+
+class KeyRequest(BaseModel):
+    model_config = {"extra": "forbid"}
+    name: str = Field(min_length=1, max_length=200, examples=["fleet-7"])
+    scopes: list[Literal["upload", "read", "admin"]] = Field(
+        ["upload", "read"], min_length=1, description="what the key may do"
+    )
+
+
+class NewKey(BaseModel):
+    contributor_id: int
+    name: str
+    scopes: list[str]
+    key: str = Field(description="shown this once; only its hash is kept")

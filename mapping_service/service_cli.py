@@ -1,4 +1,4 @@
-"""The service's subcommands: ``serve``, ``worker``, ``migrate``, ``keys create``, ``demo``,
+"""The service's subcommands: ``serve``, ``worker``, ``migrate``, ``keys create|revoke``, ``demo``,
 ``export`` and ``contributors forget``.
 ``--data-dir`` (or ``LANEMAP_DATA_DIR``) says where the embedded default keeps its files."""
 
@@ -64,15 +64,33 @@ def _migrate(args: argparse.Namespace) -> int:
 
 def _keys_create(args: argparse.Namespace) -> int:
     settings = _configure(args)
-    from mapping_service.api_keys import create_key
+    from mapping_service.api_keys import ScopeError, create_key
     from mapping_service.database import engine_for, session_factory, unit_of_work
     from mapping_service.migrations import upgrade
 
     upgrade(settings.resolved_database_url)
-    with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
-        new = create_key(s, args.name)
-    print(f"API key for contributor {new.contributor_id} ({new.name}); shown this once:")
+    try:
+        with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
+            new = create_key(s, args.name, args.scopes)
+    except ScopeError as err:
+        print(f"lanemap: {err}", file=sys.stderr)
+        return 2
+    print(f"API key for contributor {new.contributor_id} ({new.name}, {args.scopes}); shown once:")
     print(new.key)
+    return 0
+
+
+def _keys_revoke(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.api_keys import revoke_key
+    from mapping_service.database import engine_for, session_factory, unit_of_work
+
+    with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
+        found = revoke_key(s, args.contributor_id)
+    if not found:
+        print(f"lanemap: no contributor {args.contributor_id}", file=sys.stderr)
+        return 2
+    print(f"the key of contributor {args.contributor_id} is revoked")
     return 0
 
 
@@ -134,8 +152,13 @@ def add_service_commands(sub) -> None:
     keys_sub = keys.add_subparsers(dest="keys_command", required=True)
     create = keys_sub.add_parser("create", help="make a key; it is printed once, on the last line")
     create.add_argument("name")
+    create.add_argument("--scopes", default="upload,read", help="of upload, read, admin")
     create.add_argument("--data-dir", **data_dir)
     create.set_defaults(func=_keys_create)
+    revoke = keys_sub.add_parser("revoke", help="refuse a contributor's key from now on")
+    revoke.add_argument("contributor_id", type=int)
+    revoke.add_argument("--data-dir", **data_dir)
+    revoke.set_defaults(func=_keys_revoke)
 
     ex = sub.add_parser("export", help="write the map inside a box as GeoJSON or Lanelet2")
     ex.add_argument("--bbox", required=True, help="min_lon,min_lat,max_lon,max_lat")

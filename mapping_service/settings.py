@@ -45,6 +45,21 @@ class Settings(BaseSettings):
     publish_min_traversals: int = 3
     publish_min_devices: int = 2
 
+    #: Requests a minute one API key may make (0: no limit).
+    key_requests_per_minute: int = 600
+    #: Bytes one API key may upload per UTC day, every byte received counted (0: no limit).
+    key_daily_upload_bytes: int = 50 * 1024**3
+    #: Where request and byte counts are kept so that every API process sees them: a Redis
+    #: URL; default the broker when it is Redis, else the API process's memory (embedded).
+    limits_url: str | None = None
+
+    @property
+    def resolved_limits_url(self) -> str:
+        if self.limits_url:
+            return self.limits_url
+        broker = self.resolved_broker_url
+        return broker if broker.startswith(("redis://", "rediss://")) else "memory://"
+
     @property
     def resolved_database_url(self) -> str:
         return self.database_url or f"sqlite:///{(self.data_dir / 'lanemap.sqlite').resolve()}"

@@ -6,6 +6,7 @@ A polyline is an ``(N, D)`` array of points, D = 2 or 3, in order along the line
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,3 +116,46 @@ def hausdorff_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(
         max(point_to_polyline_distance(a, b).max(), point_to_polyline_distance(b, a).max())
     )
+
+
+def _leaving_circle(a: np.ndarray, b: np.ndarray, centre: np.ndarray, r: float) -> np.ndarray:
+    """The parameters t in [0, 1] where the segment a→b (x, y) crosses the circle."""
+    d, f = b - a, a - centre
+    qa, qb, qc = d @ d, 2 * f @ d, f @ f - r * r
+    disc = qb * qb - 4 * qa * qc
+    if qa == 0 or disc <= 0:
+        return np.empty(0)
+    t = (-qb + np.array([-1.0, 1.0]) * np.sqrt(disc)) / (2 * qa)
+    return t[(t > 0) & (t < 1)]
+
+
+def pieces_outside_circles(
+    points: np.ndarray, centres: np.ndarray, radii: np.ndarray
+) -> list[np.ndarray]:
+    """The parts of a polyline ``(n, D)`` (D ≥ 2, x, y first) outside every circle
+    ``centres (k, 2)``, ``radii (k,)``: cut where it crosses a circle's edge (the crossing
+    point, interpolated in every coordinate, ends the piece), each piece of two points or more."""
+    points = np.asarray(points, dtype=float)
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    if len(centres) == 0:
+        return [points]
+    # Every vertex and every crossing, in order along the line.
+    dense = [points[0]]
+    for a, b in itertools.pairwise(points):
+        cuts = [_leaving_circle(a[:2], b[:2], c, r) for c, r in zip(centres, radii)]
+        ts = np.concatenate(cuts)
+        dense += [a + t * (b - a) for t in np.sort(ts)] + [b]
+    dense = np.asarray(dense)
+    # A stretch between consecutive points is outside where its midpoint is.
+    mids = (dense[:-1, :2] + dense[1:, :2]) / 2
+    dist = np.linalg.norm(mids[:, None, :] - centres[None], axis=2)
+    outside = np.all(dist > radii[None], axis=1)
+    pieces, start = [], None
+    for i, ok in enumerate(np.append(outside, False)):
+        if ok and start is None:
+            start = i
+        elif not ok and start is not None:
+            pieces.append(dense[start : i + 1])
+            start = None
+    return pieces

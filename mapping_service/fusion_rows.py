@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from datetime import UTC, datetime
 
 import numpy as np
 
@@ -94,6 +95,11 @@ def line_of(row: TraversalLineRow, enu: LocalENU) -> TraversalLine:
     )
 
 
+def _day(t: datetime) -> datetime:
+    """A published time, to the day: when a lane was seen, not when someone drove past."""
+    return t.astimezone(UTC).replace(hour=0, minute=0, second=0, microsecond=0)
+
+
 def map_lane(lane: FusedLane, enu: LocalENU, settings: Settings) -> MapLane:
     coords, lat_lon_h = to_geojson(enu, lane.points)
     published = (
@@ -108,8 +114,8 @@ def map_lane(lane: FusedLane, enu: LocalENU, settings: Settings) -> MapLane:
         n_devices=lane.n_devices,
         sigma_m=round(lane.sigma_m, 4) if np.isfinite(lane.sigma_m) else None,
         confidence=round(lane.confidence, 4),
-        first_seen=lane.first_seen,
-        last_seen=lane.last_seen,
+        first_seen=_day(lane.first_seen),
+        last_seen=_day(lane.last_seen),
         published=published,
         updated_at=utcnow(),
         coordinates=coords,

@@ -19,6 +19,7 @@ from mapping_service.database import unit_of_work
 from mapping_service.db_models import Segment
 from mapping_service.fusion_model import FusionConfig, Traversal, TraversalLine
 from mapping_service.lane_fusion import fuse
+from mapping_service.privacy_zones import outside_zones
 from mapping_service.segment_service import Status
 from mapping_service.settings import PIPELINE_VERSION, Settings
 from mapping_service.traversal_lines import traversal_lines
@@ -81,9 +82,8 @@ def _compute(area: _Area, settings: Settings):
     lanes = []
     if metas:
         result = fuse(metas, lines=area.lines)
-        lanes = [
-            (rows.map_lane(ln, area.enu, settings), list(ln.segment_ids)) for ln in result.lanes
-        ]
+        kept = outside_zones(result.lanes, area.enu, settings.privacy_zones)
+        lanes = [(rows.map_lane(ln, area.enu, settings), list(ln.segment_ids)) for ln in kept]
     return new_rows, lanes
 
 

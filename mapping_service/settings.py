@@ -6,12 +6,20 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import BaseModel, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 #: Bumped when a change to the workers changes their results: a segment's results are kept
 #: per pipeline version, and a rerun of the same version replaces, never adds.
 PIPELINE_VERSION = "1"
+
+
+class PrivacyZone(BaseModel):
+    """A circle inside which nothing from a trace is published (``privacy_zones``)."""
+
+    lat: float = Field(ge=-90, le=90)
+    lon: float = Field(ge=-180, le=180)
+    radius_m: float = Field(gt=0, le=50_000)
 
 
 class Settings(BaseSettings):
@@ -44,6 +52,8 @@ class Settings(BaseSettings):
     #: until then it is a candidate that readers do not see.
     publish_min_traversals: int = 3
     publish_min_devices: int = 2
+    #: Circles inside which no published lane has a point (JSON list of lat, lon, radius_m).
+    privacy_zones: list[PrivacyZone] = []
 
     #: Requests a minute one API key may make (0: no limit).
     key_requests_per_minute: int = 600

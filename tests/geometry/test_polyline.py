@@ -5,6 +5,7 @@ from geometry.polyline import (
     arc_length,
     chamfer_distance,
     hausdorff_distance,
+    pieces_outside_circles,
     point_to_polyline_distance,
     resample_at_y,
     resample_by_arc_length,
@@ -55,3 +56,20 @@ def test_boxes_near_a_box():
     boxes = np.array([[11.0, 0.0, 12.0, 1.0], [20.0, 0.0, 21.0, 1.0], [-2.0, -1.0, -1.0, 0.0]])
     assert boxes_near(box, boxes, 1.5).tolist() == [0, 2]
     assert boxes_near(box, boxes, 0.5).tolist() == []
+
+
+def test_pieces_outside_circles_cut_at_the_edge_and_keep_every_coordinate():
+    line = np.stack([np.linspace(-50, 50, 11), np.zeros(11), np.linspace(0, 10, 11)], axis=1)
+    pieces = pieces_outside_circles(line, np.array([[0.0, 0.0]]), np.array([12.0]))
+    assert len(pieces) == 2
+    left, right = pieces
+    assert left[0] == pytest.approx(line[0]) and right[-1] == pytest.approx(line[-1])
+    assert left[-1] == pytest.approx([-12.0, 0.0, 3.8])  # height interpolated at the cut
+    assert right[0] == pytest.approx([12.0, 0.0, 6.2])
+    for p in pieces:
+        assert np.all(np.hypot(p[:, 0], p[:, 1]) >= 12.0 - 1e-9)
+    # Wholly inside: nothing; no circle: the line itself; a circle it passes by: untouched.
+    assert pieces_outside_circles(line, np.array([[0.0, 0.0]]), np.array([100.0])) == []
+    assert pieces_outside_circles(line, np.empty((0, 2)), np.empty(0))[0] is line
+    (whole,) = pieces_outside_circles(line, np.array([[0.0, 30.0]]), np.array([5.0]))
+    assert whole == pytest.approx(line)

@@ -10,7 +10,7 @@ from mapping_service.camera_calibration import calibrate_frames
 from mapping_service.database import unit_of_work
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
-from mapping_service.stages import read_working_frames, start_stage
+from mapping_service.stages import start_stage
 from mapping_service.worker_context import WorkerContext
 
 LANES_TASK = "lanes.detect_segment"
@@ -38,7 +38,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         return status
 
     # Bounded memory: the fit runs on the working frames and is scaled back to the video.
-    work = read_working_frames(ctx.store.local_path(video_key), fps, width, height)
+    work = ctx.decode(ctx.store.local_path(video_key), fps, width, height)
     track = read_track(ctx.store.local_path(gps_key), recorded_at)
     result, _ = calibrate_frames(
         work.frames,

@@ -21,7 +21,7 @@ from mapping_service.db_models import LaneObservation
 from mapping_service.detect_command import CameraFileError, camera_from_json
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
-from mapping_service.stages import SegmentFailedError, read_working_frames, start_stage
+from mapping_service.stages import SegmentFailedError, start_stage
 from mapping_service.worker_context import WorkerContext
 
 MAP_TASK = "map.fuse_area"
@@ -76,7 +76,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
     except CameraFileError as err:
         raise SegmentFailedError(str(err)) from None
 
-    work = read_working_frames(ctx.store.local_path(video_key), seg_fps, *size)
+    work = ctx.decode(ctx.store.local_path(video_key), seg_fps, *size)
     frames, fps, k, K = work.frames, seg_fps, work.every, work.K(camera.K)
     track = read_track(ctx.store.local_path(gps_key), owner[2])
     chain = np.arange(len(frames)) * k  # each kept frame's index in the video

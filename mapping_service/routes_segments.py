@@ -18,6 +18,7 @@ from mapping_service.map_service import collection_json
 from mapping_service.schemas import ErrorBody, Intrinsics, Progress, SegmentAccepted, SegmentStatus
 from mapping_service.segment_service import Accepted, accept_upload, discard_blob
 from mapping_service.upload_stream import ReceivedUpload, receive_upload
+from mapping_service.video_policy import VideoLimits
 
 router = APIRouter(tags=["segments"])
 ERRORS = {c: {"model": ErrorBody} for c in (400, 401, 403, 404, 409, 413, 422, 429)}
@@ -27,7 +28,8 @@ MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
 
 def _accept(st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: str | None):
     with st.sessions() as session:
-        accepted = accept_upload(session, st.store, contributor_id, upload, key)
+        limits = VideoLimits.of(st.settings)
+        accepted = accept_upload(session, st.store, contributor_id, upload, key, limits)
         session.commit()  # before the job is queued, so the worker finds the row
     if not accepted.duplicate:
         st.dispatcher.send("calibration.fit_segment", accepted.segment.id)

@@ -20,6 +20,7 @@ from mapping_service.db_models import Segment
 from mapping_service.settings import PIPELINE_VERSION
 from mapping_service.upload_checks import UploadRejectedError, check_track, probe_video
 from mapping_service.upload_stream import ReceivedUpload
+from mapping_service.video_policy import VideoLimits
 
 
 class Status(StrEnum):
@@ -70,11 +71,12 @@ def accept_upload(
     contributor_id: int,
     upload: ReceivedUpload,
     idempotency_key: str | None,
+    limits: VideoLimits | None = None,
 ) -> Accepted:
     """Checks an upload whose blobs are stored, and records it as a segment (not committed).
     Raises ``UploadRejectedError`` or ``IdempotencyConflictError`` after discarding the blobs."""
     try:
-        return _accept(session, store, contributor_id, upload, idempotency_key)
+        return _accept(session, store, contributor_id, upload, idempotency_key, limits)
     except (UploadRejectedError, IdempotencyConflictError):
         session.rollback()
         for blob in upload.blobs.values():
@@ -82,7 +84,7 @@ def accept_upload(
         raise
 
 
-def _accept(session, store, contributor_id, upload, idempotency_key) -> Accepted:
+def _accept(session, store, contributor_id, upload, idempotency_key, limits) -> Accepted:
     for name in ("video", "gps"):
         if name not in upload.blobs:
             raise UploadRejectedError(name, "this part of the form is missing")
@@ -100,7 +102,7 @@ def _accept(session, store, contributor_id, upload, idempotency_key) -> Accepted
     if earlier is not None:
         return Accepted(earlier, duplicate=True)
     recorded_at = _recorded_at(upload.fields.get("recorded_at"))
-    info = probe_video(store.local_path(video.key))
+    info = probe_video(store.local_path(video.key), limits)
     check_track(store.local_path(gps.key), info, recorded_at)
     segment = Segment(
         id=uuid.uuid4().hex,

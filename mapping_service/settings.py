@@ -30,6 +30,13 @@ class Settings(BaseSettings):
     broker_url: str | None = Field(None, description="default: a SQLite file in data_dir")
     max_video_bytes: int = 2 * 1024**3
     max_gps_bytes: int = 16 * 1024**2
+    #: Limits on an uploaded video, checked from its headers before any frame is decoded.
+    max_video_s: float = 3600.0
+    max_video_pixels: int = 4096 * 2304
+    max_video_frames: int = 216_000
+    #: The worker decodes each video in a child process with this much address space and time.
+    decode_memory_bytes: int = 8 * 1024**3
+    decode_timeout_s: float = 1800.0
     #: Whether GET /map/lanes needs an API key.
     map_requires_key: bool = False
     #: The largest area of one /map/lanes box, square degrees (OpenStreetMap's limit).

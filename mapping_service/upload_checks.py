@@ -8,11 +8,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import av
 
 from geometry.gps_files import GpsFormatError, read_track
 from geometry.gps_track import GpsTrack
+
+if TYPE_CHECKING:
+    from mapping_service.video_policy import VideoLimits
 
 MIN_FRAMES = 2
 #: Frames decoded at upload to show the stream decodes (the worker decodes the rest).
@@ -59,16 +63,19 @@ def _indexed_tail_ok(container, stream) -> bool:
     return last is not None and last + 1.5 * frame >= start + stream.duration
 
 
-def probe_video(path: Path) -> VideoInfo:
-    """Decodes the first ``DECODED_FRAMES`` frames and makes sure the rest is there: a video
-    with an index (MP4's sample table) must hold the packets of its last seconds, and the
-    index gives the frame count; any other is read packet by packet, and counted. Decoding (or
-    even reading) all of a long upload would make the request as slow as the lane worker."""
+def probe_video(path: Path, limits: VideoLimits | None = None) -> VideoInfo:
+    """Checks the container and stream (``video_policy``), decodes the first
+    ``DECODED_FRAMES`` frames and makes sure the rest is there: a video with an index (MP4's
+    sample table) must hold the packets of its last seconds, and the index gives the frame
+    count; any other is read packet by packet, and counted (and the count limited). Decoding
+    (or even reading) all of a long upload would make the request as slow as the lane
+    worker."""
+    from mapping_service.video_policy import VideoLimits, open_video
+
+    limits = limits or VideoLimits()
     try:
-        with av.open(str(path)) as container:
-            if not container.streams.video:
-                raise UploadRejectedError("video", "the file has no video stream")
-            stream = container.streams.video[0]
+        container, stream = open_video(path, limits)
+        with container:
             rate = stream.average_rate or stream.guessed_rate
             if not rate or float(rate) <= 0:
                 raise UploadRejectedError("video", "the video has no frame rate")
@@ -78,10 +85,16 @@ def probe_video(path: Path) -> VideoInfo:
                 if packet.size == 0:
                     continue  # the demuxer's end-of-stream flush packet
                 frames += 1
+                if frames > limits.max_frames:
+                    raise UploadRejectedError(
+                        "video", f"the video has over {limits.max_frames} frames; at most that"
+                    )
                 if decoded < DECODED_FRAMES:
                     for frame in packet.decode():
                         decoded += 1
                         size = (frame.width, frame.height)
+                        if size[0] * size[1] > limits.max_pixels:  # headers can lie
+                            raise UploadRejectedError("video", "frames larger than allowed")
                 elif indexed:
                     break
             if indexed:
@@ -98,7 +111,13 @@ def probe_video(path: Path) -> VideoInfo:
         raise UploadRejectedError(
             "video", f"the video has {frames} frames of which {decoded} decode; at least 2"
         )
-    return VideoInfo(frames, float(rate), *size)
+    info = VideoInfo(frames, float(rate), *size)
+    if info.duration_s > limits.max_duration_s:
+        raise UploadRejectedError(
+            "video",
+            f"the video lasts {info.duration_s:.0f} s; at most {limits.max_duration_s:.0f} s",
+        )
+    return info
 
 
 def check_track(path: Path, video: VideoInfo, start: datetime | None = None) -> GpsTrack:

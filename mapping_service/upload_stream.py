@@ -16,6 +16,9 @@ from mapping_service.upload_checks import UploadRejectedError
 FILE_FIELDS = ("video", "gps")
 TEXT_FIELDS = ("device_id", "recorded_at")
 MAX_TEXT_BYTES = 1024
+#: A part's headers, all together, and how many a part may have.
+MAX_HEADER_BYTES = 8192
+MAX_HEADERS = 16
 
 
 @dataclass
@@ -36,6 +39,7 @@ class _Receiver:
         self._name: str | None = None
         self._writer: BlobWriter | None = None
         self._text: bytearray | None = None
+        self.open_part = False  # a part begun and not ended
 
     def callbacks(self) -> dict:
         return {
@@ -49,12 +53,18 @@ class _Receiver:
         }
 
     def _add(self, attr: str, data: bytes) -> None:
-        setattr(self, attr, getattr(self, attr) + data)
+        value = getattr(self, attr) + data
+        if len(value) > MAX_HEADER_BYTES:
+            raise UploadRejectedError("body", f"a part's header is over {MAX_HEADER_BYTES} bytes")
+        setattr(self, attr, value)
 
     def part_begin(self) -> None:
+        self.open_part = True
         self._headers, self._name, self._writer, self._text = {}, None, None, None
 
     def header_end(self) -> None:
+        if len(self._headers) >= MAX_HEADERS:
+            raise UploadRejectedError("body", f"a part has more than {MAX_HEADERS} headers")
         self._headers[self._header_name.strip().lower()] = self._header_value.strip()
         self._header_name, self._header_value = b"", b""
 
@@ -82,6 +92,7 @@ class _Receiver:
                 raise UploadRejectedError(self._name, f"longer than {MAX_TEXT_BYTES} bytes")
 
     def part_end(self) -> None:
+        self.open_part = False
         if self._writer is not None:
             self.upload.blobs[self._name] = self._writer.commit()
         elif self._text is not None:
@@ -112,6 +123,8 @@ async def receive_upload(
         async for chunk in body:
             parser.write(chunk)
         parser.finalize()
+        if receiver.open_part:
+            raise MultipartParseError("it ends in the middle of a part")
     except MultipartParseError as err:
         _clean(receiver, discard)
         raise UploadRejectedError("body", f"the multipart body is malformed ({err})") from None

@@ -52,6 +52,13 @@ class WorkerContext:
             self._models["detector"] = build_detector(self.settings)
         return self._models["detector"]
 
+    def decode(self, path, fps: float, width: int, height: int):
+        """The stage's frames (``stages.WorkingFrames``), decoded in a limited child process."""
+        from mapping_service.video_sandbox import DecodeLimits, decode_sandboxed
+
+        limits = DecodeLimits.of(self.settings)
+        return decode_sandboxed(path, fps, width, height, limits, self.settings.data_dir / "tmp")
+
     def progress(self, segment_id: str, done: int, total: int) -> None:
         """Records a stage's progress (at most every ``PROGRESS_EVERY_S``, and at the end)."""
         now = time.monotonic()

@@ -55,9 +55,30 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
         settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher, limits
     )
     install_error_handlers(app)
+    _document_errors_as_json(app)
     for router in (segments, map_router, contributors, admin, health):
         app.include_router(router)
     return app
+
+
+def _document_errors_as_json(app: FastAPI) -> None:
+    """FastAPI documents a route's error answers under its own media type (GeoJSON, a
+    tile); every error is JSON (``api_errors``), so the schema says so."""
+    plain = app.openapi
+
+    def openapi() -> dict:
+        if app.openapi_schema is None:
+            doc = plain()
+            for path in doc.get("paths", {}).values():
+                for op in path.values():
+                    for code, answer in op.get("responses", {}).items():
+                        content = answer.get("content", {})
+                        if code[0] in "45" and "application/json" not in content and content:
+                            answer["content"] = {"application/json": next(iter(content.values()))}
+            app.openapi_schema = doc
+        return app.openapi_schema
+
+    app.openapi = openapi
 
 
 def state(request: Request) -> ServiceState:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 
+from fastapi.responses import JSONResponse
+
 from mapping_service.api_errors import ApiError
 from mapping_service.map_repository import BBox
 
@@ -51,6 +53,16 @@ def parse_cursor(text: str | None) -> int:
     if not text.isdigit():
         raise ApiError(400, "next must be the value of a previous page's next link", "next")
     return int(text)
+
+
+class GeoJSONResponse(JSONResponse):
+    """Ready GeoJSON text under RFC 7946's media type (a JSON response, so that the schema
+    documents its model)."""
+
+    media_type = "application/geo+json"
+
+    def render(self, content) -> bytes:
+        return content if isinstance(content, bytes) else content.encode()
 
 
 def collection_json(features: list[str], links: list[dict] | None = None) -> str:

@@ -3,17 +3,18 @@ revoked key is refused from its next request on: keys are looked up on every req
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Path, Request
 from fastapi.responses import Response
 
 from mapping_service.api_auth import require_contributor
 from mapping_service.api_errors import ApiError
 from mapping_service.api_keys import create_key, revoke_key
 from mapping_service.app import SessionDep
-from mapping_service.schemas import ErrorBody, KeyRequest, NewKey
+from mapping_service.schemas import KeyRequest, NewKey, error_responses
 
 router = APIRouter(tags=["admin"])
-ERRORS = {c: {"model": ErrorBody} for c in (401, 403, 404, 422, 429)}
+ERRORS = error_responses(400, 401, 403, 404, 422, 429)
+MAX_ID = 2**31 - 1
 
 
 @router.post(
@@ -30,7 +31,9 @@ def make_key(body: KeyRequest, request: Request, session: SessionDep) -> NewKey:
     "/admin/keys/{contributor_id}", status_code=204, response_class=Response, responses=ERRORS,
     summary="revoke a contributor's API key at once (admin); their data stays",
 )  # fmt: skip
-def revoke(contributor_id: int, request: Request, session: SessionDep) -> Response:
+def revoke(
+    request: Request, session: SessionDep, contributor_id: int = Path(ge=1, le=MAX_ID)
+) -> Response:
     require_contributor(request, session, "admin")
     if not revoke_key(session, contributor_id):
         raise ApiError(404, f"no contributor {contributor_id}", "contributor_id")

@@ -9,14 +9,14 @@ from fastapi.concurrency import run_in_threadpool
 from mapping_service.api_auth import require_contributor
 from mapping_service.app import state
 from mapping_service.contributor_data import finish, forget_contributor
-from mapping_service.schemas import DataDeleted, ErrorBody
+from mapping_service.schemas import DataDeleted, error_responses
 
 router = APIRouter(tags=["contributors"])
 
 
 @router.delete(
     "/contributors/me/data", status_code=202, response_model=DataDeleted,
-    responses={401: {"model": ErrorBody}},
+    responses=error_responses(401, 403, 429),
     summary="delete everything you uploaded and what the map made of it",
     description="Your videos, GPS tracks, cameras and lane observations are deleted at once, "
     "with every map lane they went into; those lanes are then fused again from other "

@@ -14,12 +14,13 @@ from mapping_service.api_errors import ApiError
 from mapping_service.app import state
 from mapping_service.map_repository import lanes_in_bbox
 from mapping_service.map_service import (
+    GeoJSONResponse,
     collection_json,
     parse_bbox,
     parse_cursor,
 )
 from mapping_service.map_tiles import TileOutOfRangeError, lanes_tile
-from mapping_service.schemas import ErrorBody, FeatureCollection
+from mapping_service.schemas import FeatureCollection, error_responses
 
 router = APIRouter(tags=["map"])
 DEFAULT_LIMIT = 100
@@ -29,7 +30,8 @@ MVT = "application/vnd.mapbox-vector-tile"
 @router.get(
     "/map/lanes",
     response_model=FeatureCollection,
-    responses={400: {"model": ErrorBody}, 401: {"model": ErrorBody}},
+    response_class=GeoJSONResponse,
+    responses=error_responses(400, 401, 403, 422, 429),
     summary="the lane map inside a box, GeoJSON (RFC 7946)",
     description="Lanes as LineStrings of [lon, lat, ellipsoidal height] with their category, "
     "number of observations and contributors, confidence and time of the last update. "
@@ -64,7 +66,7 @@ async def map_lanes(
         href = f"{request.url.path}?{urlencode(params)}"
         links.append({"rel": "next", "href": href, "type": "application/geo+json"})
     body = collection_json([r.geojson for r in rows], links)
-    return Response(body.encode(), media_type="application/geo+json")
+    return GeoJSONResponse(body.encode())
 
 
 @router.get(
@@ -73,8 +75,7 @@ async def map_lanes(
     responses={
         200: {"content": {MVT: {}}, "description": "the tile's published lanes"},
         204: {"description": "no published lane in the tile"},
-        400: {"model": ErrorBody},
-        401: {"model": ErrorBody},
+        **error_responses(400, 401, 403, 422, 429),
     },
     summary="the published lanes as a Mapbox Vector Tile (zoom 14 to 22)",
     description="Layer `lanes`, extent 4096: each lane a LineString with its id, category, "

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Header, Request
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.responses import FileResponse, JSONResponse
 from sqlalchemy.orm import Session
 
 from mapping_service import segment_repository as repo
@@ -14,15 +14,22 @@ from mapping_service.api_errors import ApiError
 from mapping_service.api_keys import allows
 from mapping_service.app import ServiceState, SessionDep, state
 from mapping_service.blob_store import BlobTooLargeError
-from mapping_service.map_service import collection_json
-from mapping_service.schemas import ErrorBody, Intrinsics, Progress, SegmentAccepted, SegmentStatus
+from mapping_service.map_service import GeoJSONResponse, collection_json
+from mapping_service.schemas import (
+    FeatureCollection,
+    Intrinsics,
+    Progress,
+    SegmentAccepted,
+    SegmentStatus,
+    error_responses,
+)
 from mapping_service.segment_service import Accepted, accept_upload, discard_blob
 from mapping_service.upload_stream import ReceivedUpload, receive_upload
 from mapping_service.video_policy import VideoLimits
 
 router = APIRouter(tags=["segments"])
-ERRORS = {c: {"model": ErrorBody} for c in (400, 401, 403, 404, 409, 413, 422, 429)}
-UPLOAD_ERRORS = {**ERRORS, 507: {"model": ErrorBody}}
+ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422, 429)
+UPLOAD_ERRORS = {**ERRORS, **error_responses(507)}
 MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
 
 
@@ -142,7 +149,8 @@ def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
 
 
 @router.get(
-    "/segments/{segment_id}/lanes", responses=ERRORS,
+    "/segments/{segment_id}/lanes", responses=ERRORS, response_model=FeatureCollection,
+    response_class=GeoJSONResponse,
     summary="the segment's lane observations in WGS84 (GeoJSON)",
 )  # fmt: skip
 def segment_lanes(segment_id: str, request: Request, session: SessionDep):
@@ -157,7 +165,7 @@ def segment_lanes(segment_id: str, request: Request, session: SessionDep):
             f'{{"type":"Feature","id":{o.id},"geometry":{{"type":"LineString",'
             f'"coordinates":{o.coordinates}}},"properties":{props}}}'
         )
-    return Response(collection_json(features), media_type="application/geo+json")
+    return GeoJSONResponse(collection_json(features))
 
 
 def _raw(segment_id: str, part: str, request: Request, session: Session) -> FileResponse:

@@ -14,6 +14,11 @@ class ErrorBody(BaseModel):
     message: str = Field(examples=["gps: the fixes' times are not increasing (row 12)"])
 
 
+def error_responses(*codes: int) -> dict:
+    """The OpenAPI ``responses`` of a route's error answers (all ``ErrorBody``)."""
+    return {c: {"model": ErrorBody} for c in codes}
+
+
 class Progress(BaseModel):
     done: int = Field(examples=[120])
     total: int = Field(examples=[600])

@@ -8,11 +8,13 @@ from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, FastAPI, Request
+from prometheus_client import CollectorRegistry
 from sqlalchemy.orm import Session, sessionmaker
 
 from mapping_service.api_errors import install_error_handlers
 from mapping_service.blob_store import LocalBlobStore
 from mapping_service.database import engine_for, session_factory, unit_of_work
+from mapping_service.metrics import RequestMetrics, ServiceCollector
 from mapping_service.rate_limits import Limits, counters_for
 from mapping_service.settings import Settings, get_settings
 from mapping_service.worker_context import CeleryDispatcher, Dispatcher
@@ -56,6 +58,12 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
     )
     install_error_handlers(app)
     _document_errors_as_json(app)
+    from mapping_service.celery_app import QUEUES
+
+    registry = CollectorRegistry()
+    registry.register(ServiceCollector(app.state.lanemap, QUEUES))
+    app.state.metrics = registry
+    app.add_middleware(RequestMetrics, registry=registry)
     for router in (segments, map_router, contributors, admin, health):
         app.include_router(router)
     return app

@@ -7,6 +7,7 @@ so a worker killed half way leaves no duplicates."""
 from __future__ import annotations
 
 import json
+import logging
 from datetime import timedelta
 
 import numpy as np
@@ -26,6 +27,8 @@ from mapping_service.worker_context import WorkerContext
 
 MAP_TASK = "map.fuse_area"
 BATCH = 16
+
+log = logging.getLogger(__name__)
 
 
 def chain_frame_motions(ctx: WorkerContext, frames: np.ndarray, t: np.ndarray, track: GpsTrack):
@@ -106,6 +109,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
             return "missing" if seg is None else seg.status
         repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows, driven_path(world))
         repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
+    log.info("%d lane observations in %d detected frames", len(rows), len(detected))
     ctx.dispatcher.send(MAP_TASK, segment_id)
     return Status.DETECTING
 

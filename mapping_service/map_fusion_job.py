@@ -7,6 +7,7 @@ read and written in two short transactions around the computation (``refuse``)."
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 from sqlalchemy.orm import Session
@@ -24,6 +25,8 @@ from mapping_service.segment_service import Status
 from mapping_service.settings import PIPELINE_VERSION, Settings
 from mapping_service.traversal_lines import traversal_lines
 from mapping_service.worker_context import WorkerContext
+
+log = logging.getLogger(__name__)
 
 #: Times fusion reads and computes again when its area changed before it could write.
 ATTEMPTS = 3
@@ -111,7 +114,8 @@ def refuse(ctx: WorkerContext, segment_id: str, statuses: tuple[str, ...], finis
             fusion_repo.replace_lanes(s, area.ids, lanes)
             if finish is not None:
                 finish(s, seg)
-            return len(lanes)
+        log.info("fused an area of %d segments into %d lanes", len(area.ids), len(lanes))
+        return len(lanes)
     raise AreaChangedError(f"the area of segment {segment_id} kept changing while it was fused")
 
 

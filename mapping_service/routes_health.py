@@ -1,9 +1,11 @@
-"""Liveness and readiness: ``/readyz`` answers 503 until the database and the broker answer."""
+"""Liveness and readiness (``/readyz`` answers 503 until the database and the broker answer)
+and the Prometheus metrics (``/metrics``)."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from sqlalchemy import text
 
 from mapping_service.app import state
@@ -44,3 +46,13 @@ def readyz(request: Request):
     ok = all(v == "ok" for v in checks.values())
     body = Health(status="ok" if ok else "unavailable", checks=checks)
     return JSONResponse(body.model_dump(), status_code=200 if ok else 503)
+
+
+@router.get(
+    "/metrics", response_class=Response, summary="Prometheus metrics",
+    responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}},
+)  # fmt: skip
+def metrics(request: Request) -> Response:
+    """Request latencies by route, segments by status and queue depths, in Prometheus's text
+    format (the workers serve their task durations and failures on their own port)."""
+    return Response(generate_latest(request.app.state.metrics), media_type=CONTENT_TYPE_LATEST)

@@ -13,11 +13,13 @@ from pathlib import Path
 def _configure(args: argparse.Namespace):
     if getattr(args, "data_dir", None):
         os.environ["LANEMAP_DATA_DIR"] = str(args.data_dir)
+    from mapping_service.log_context import configure_logging
     from mapping_service.settings import get_settings
 
     get_settings.cache_clear()
     settings = get_settings()
     settings.data_dir.mkdir(parents=True, exist_ok=True)
+    configure_logging(settings.log_format)
     return settings
 
 
@@ -35,7 +37,7 @@ def _serve(args: argparse.Namespace) -> int:
     if args.no_workers:
         import uvicorn
 
-        uvicorn.run(app, host=args.host, port=args.port)
+        uvicorn.run(app, host=args.host, port=args.port, log_config=None)
         return 0
     from mapping_service.celery_app import QUEUES
     from mapping_service.worker_runner import serve_embedded
@@ -49,7 +51,8 @@ def _worker(args: argparse.Namespace) -> int:
     settings = _configure(args)
     from mapping_service.worker_runner import run_worker
 
-    run_worker([q for q in args.queues.split(",") if q], _period(settings))
+    queues = [q for q in args.queues.split(",") if q]
+    run_worker(queues, _period(settings), metrics_port=args.metrics_port)
     return 0
 
 
@@ -141,6 +144,7 @@ def add_service_commands(sub) -> None:
 
     worker = sub.add_parser("worker", help="run a worker for some queues")
     worker.add_argument("--queues", default="calibration,lanes,map")
+    worker.add_argument("--metrics-port", type=int, default=None, help="serve task metrics")
     worker.add_argument("--data-dir", **data_dir)
     worker.set_defaults(func=_worker)
 

@@ -62,6 +62,8 @@ class Settings(BaseSettings):
     #: Circles inside which no published lane has a point (JSON list of lat, lon, radius_m).
     privacy_zones: list[PrivacyZone] = []
 
+    #: ``json`` (one object a line, with the segment id while one is processed) or ``text``.
+    log_format: str = "json"
     #: Requests a minute one API key may make (0: no limit).
     key_requests_per_minute: int = 600
     #: Bytes one API key may upload per UTC day, every byte received counted (0: no limit).

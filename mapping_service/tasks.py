@@ -6,6 +6,7 @@ restart) is retried with exponential backoff; bad data fails the segment with it
 from __future__ import annotations
 
 import logging
+import time
 from datetime import timedelta
 
 from mapping_service import segment_repository as repo
@@ -14,7 +15,9 @@ from mapping_service.celery_app import celery_app
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import utcnow
 from mapping_service.lane_job import MAP_TASK, run_lanes
+from mapping_service.log_context import segment_context
 from mapping_service.map_fusion_job import refuse_from, run_fusion
+from mapping_service.metrics import TASK_FAILURES, TASK_SECONDS
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.stages import SegmentFailedError
 from mapping_service.worker_context import WorkerContext, worker_context
@@ -35,7 +38,7 @@ def _fail(ctx: WorkerContext, segment_id: str, reason: str) -> str:
         seg = repo.get(s, segment_id, lock=True)
         if seg is None or seg.status in FINAL:  # deleted (or finished) under the stage
             return "missing" if seg is None else seg.status
-        log.warning("segment %s failed: %s", segment_id, reason)
+        log.warning("segment failed: %s", reason)
         repo.set_status(s, segment_id, Status.FAILED, error=reason)
     return Status.FAILED
 
@@ -44,15 +47,27 @@ def run_stage(task, stage, segment_id: str, ctx: WorkerContext | None = None) ->
     """Runs ``stage`` for the segment: bad data fails it with its reason, any other error is
     retried with backoff until the retries are spent, then fails it."""
     ctx = ctx or worker_context()
-    try:
-        return stage(ctx, segment_id)
-    except SegmentFailedError as err:
-        return _fail(ctx, segment_id, str(err))
-    except Exception as err:
-        if task.request.retries < ctx.settings.task_max_retries:
-            log.exception("segment %s: retrying after a fault", segment_id)
-            raise task.retry(exc=err, countdown=RETRY_BASE_S * 2**task.request.retries) from err
-        return _fail(ctx, segment_id, f"{type(err).__name__}: {err}")
+    name = getattr(stage, "__name__", "stage")
+    with segment_context(segment_id):
+        started = time.monotonic()
+        log.info("%s started (attempt %d)", name, task.request.retries + 1)
+        try:
+            outcome = stage(ctx, segment_id)
+        except SegmentFailedError as err:
+            outcome = _fail(ctx, segment_id, str(err))
+        except Exception as err:
+            if task.request.retries < ctx.settings.task_max_retries:
+                log.exception("%s: retrying after a fault", name)
+                TASK_FAILURES.labels(name, "retry").inc()
+                countdown = RETRY_BASE_S * 2**task.request.retries
+                raise task.retry(exc=err, countdown=countdown) from err
+            outcome = _fail(ctx, segment_id, f"{type(err).__name__}: {err}")
+        seconds = time.monotonic() - started
+        log.info("%s ended: %s after %.1f s", name, outcome, seconds)
+        TASK_SECONDS.labels(name, str(outcome)).observe(seconds)
+        if outcome == Status.FAILED:
+            TASK_FAILURES.labels(name, "failed").inc()
+        return outcome
 
 
 @celery_app.task(name="calibration.fit_segment", bind=True, max_retries=None)

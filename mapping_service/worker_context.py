@@ -4,6 +4,7 @@ store, the queue, and the networks, each loaded once on first use."""
 from __future__ import annotations
 
 import importlib
+import logging
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -16,6 +17,7 @@ from mapping_service.blob_store import LocalBlobStore
 from mapping_service.database import engine_for, session_factory, unit_of_work
 from mapping_service.settings import Settings, get_settings
 
+log = logging.getLogger(__name__)
 PROGRESS_EVERY_S = 0.5
 
 
@@ -57,7 +59,11 @@ class WorkerContext:
         from mapping_service.video_sandbox import DecodeLimits, decode_sandboxed
 
         limits = DecodeLimits.of(self.settings)
-        return decode_sandboxed(path, fps, width, height, limits, self.settings.data_dir / "tmp")
+        started = time.monotonic()
+        work = decode_sandboxed(path, fps, width, height, limits, self.settings.data_dir / "tmp")
+        n, h, w = work.frames.shape[:3]
+        log.info("decoded %d frames of %dx%d in %.1f s", n, w, h, time.monotonic() - started)
+        return work
 
     def progress(self, segment_id: str, done: int, total: int) -> None:
         """Records a stage's progress (at most every ``PROGRESS_EVERY_S``, and at the end)."""

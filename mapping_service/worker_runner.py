@@ -23,10 +23,19 @@ def _reconcile_forever(stop: threading.Event, period_s: float) -> None:
             log.exception("reconciling failed")
 
 
-def run_worker(queues: list[str], reconcile_period_s: float, hostname: str | None = None) -> None:
-    """Blocks until the worker is told to stop (SIGINT/SIGTERM: it finishes its task first)."""
+def run_worker(
+    queues: list[str], reconcile_period_s: float, hostname: str | None = None,
+    metrics_port: int | None = None,
+) -> None:  # fmt: skip
+    """Blocks until the worker is told to stop (SIGINT/SIGTERM: it finishes its task first).
+    With ``metrics_port``, its task metrics are served there for Prometheus."""
     from mapping_service import tasks  # noqa: F401 (registers the tasks)
     from mapping_service.celery_app import celery_app
+
+    if metrics_port:
+        from prometheus_client import start_http_server
+
+        start_http_server(metrics_port)
 
     stop = threading.Event()
     timer = threading.Thread(
@@ -46,7 +55,7 @@ def serve_embedded(app, host: str, port: int, queues: list[str], period_s: float
     """The API on a thread and a worker in the main thread (Celery wants the signals)."""
     import uvicorn
 
-    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="info"))
+    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_config=None))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     try:

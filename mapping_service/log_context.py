@@ -1,0 +1,59 @@
+"""Structured logs: one JSON object a line (time, level, logger, message, and the segment
+being processed on every line logged while a worker stage or an upload works on it), so
+that an operator can follow one segment through every process with one filter."""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import json
+import logging
+import sys
+from datetime import UTC, datetime
+
+_segment: contextvars.ContextVar[str | None] = contextvars.ContextVar("segment_id", default=None)
+
+
+@contextlib.contextmanager
+def segment_context(segment_id: str):
+    """Every log record made inside carries ``segment_id``."""
+    token = _segment.set(segment_id)
+    try:
+        yield
+    finally:
+        _segment.reset(token)
+
+
+class SegmentFilter(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        if getattr(record, "segment_id", None) is None:
+            record.segment_id = _segment.get()
+        return True
+
+
+class JsonFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        line = {
+            "time": datetime.fromtimestamp(record.created, UTC).isoformat(timespec="milliseconds"),
+            "level": record.levelname,
+            "logger": record.name,
+            "message": record.getMessage(),
+        }
+        if getattr(record, "segment_id", None):
+            line["segment_id"] = record.segment_id
+        if record.exc_info:
+            line["exception"] = self.formatException(record.exc_info)
+        return json.dumps(line, ensure_ascii=False)
+
+
+def configure_logging(fmt: str = "json", level: int = logging.INFO) -> None:
+    """The root logger writes to standard error, as JSON lines (``fmt="json"``) or as text."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.addFilter(SegmentFilter())
+    if fmt == "json":
+        handler.setFormatter(JsonFormatter())
+    else:
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s %(message)s"))
+    root = logging.getLogger()
+    root.handlers = [handler]
+    root.setLevel(level)

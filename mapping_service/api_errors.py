@@ -8,6 +8,7 @@ import logging
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy import exc as db_errors
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mapping_service.blob_store import BlobTooLargeError, StorageFullError
@@ -68,6 +69,19 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(StarletteHTTPException)
     async def http_error(_: Request, exc: StarletteHTTPException):
         return error_response(exc.status_code, str(exc.detail))
+
+    async def database_away(request: Request, exc: Exception):
+        log.warning("database unavailable on %s %s: %s", request.method, request.url.path,
+                    type(exc).__name__)  # fmt: skip
+        return error_response(
+            503, "the database is unavailable; try again shortly", headers={"Retry-After": "5"}
+        )
+
+    # A connection refused, dropped or timed out (a restart, a failover): not the caller's
+    # fault and not a bug; the pool reconnects by itself once the database is back.
+    for kind in (db_errors.OperationalError, db_errors.InterfaceError,
+                 db_errors.DisconnectionError, db_errors.TimeoutError):  # fmt: skip
+        app.add_exception_handler(kind, database_away)
 
     @app.exception_handler(Exception)
     async def fault(request: Request, exc: Exception):

@@ -5,11 +5,13 @@ one round trip and needs no cleanup), and the process's own memory in the embedd
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
 from typing import Protocol
 
+log = logging.getLogger(__name__)
 DAY_S = 86_400
 
 
@@ -41,17 +43,31 @@ class MemoryCounters:
 
 
 class RedisCounters:
+    """Counts in Redis. While Redis is away the limits are not enforced (each count reads 0,
+    with a warning at most every ``WARN_EVERY_S``): a counter outage must not take the map
+    and the uploads down with it; keys and scopes, in the database, still hold."""
+
+    WARN_EVERY_S = 30.0
+
     def __init__(self, url: str):
         import redis
 
-        self.redis = redis.Redis.from_url(url, socket_timeout=2, socket_connect_timeout=2)
+        self.errors = redis.RedisError
+        self.redis = redis.Redis.from_url(url, socket_timeout=1, socket_connect_timeout=1)
+        self._warned = 0.0
 
     def add(self, key: str, amount: int, window_s: int, now: float) -> int:
         name = f"lanemap:limit:{key}:{int(now // window_s)}"
         pipe = self.redis.pipeline()
         pipe.incrby(name, amount)
         pipe.expire(name, window_s + 60)
-        return int(pipe.execute()[0])
+        try:
+            return int(pipe.execute()[0])
+        except self.errors as err:
+            if time.monotonic() - self._warned > self.WARN_EVERY_S:
+                self._warned = time.monotonic()
+                log.warning("rate limits not enforced: Redis is unreachable (%s)", err)
+            return 0
 
 
 def counters_for(url: str) -> Counters:

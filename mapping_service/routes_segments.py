@@ -3,6 +3,8 @@ serialize; the rules are in ``segment_service``, the queries in ``segment_reposi
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import APIRouter, Header, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse, JSONResponse
@@ -27,6 +29,7 @@ from mapping_service.segment_service import Accepted, accept_upload, discard_blo
 from mapping_service.upload_stream import ReceivedUpload, receive_upload
 from mapping_service.video_policy import VideoLimits
 
+log = logging.getLogger(__name__)
 router = APIRouter(tags=["segments"])
 ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422, 429)
 UPLOAD_ERRORS = {**ERRORS, **error_responses(507)}
@@ -39,7 +42,12 @@ def _accept(st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: 
         accepted = accept_upload(session, st.store, contributor_id, upload, key, limits)
         session.commit()  # before the job is queued, so the worker finds the row
     if not accepted.duplicate:
-        st.dispatcher.send("calibration.fit_segment", accepted.segment.id)
+        try:
+            st.dispatcher.send("calibration.fit_segment", accepted.segment.id)
+        except Exception:  # kept all the same: the reconciler enqueues what waits too long
+            log.exception(
+                "segment %s stored but not queued (the broker is away)", accepted.segment.id
+            )
     return accepted
 
 

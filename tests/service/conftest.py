@@ -22,6 +22,7 @@ from mapping_service.database import engine_for, make_engine
 from mapping_service.migrations import upgrade
 from mapping_service.settings import Settings
 from mapping_service.worker_context import CeleryDispatcher, WorkerContext
+from tests.service.live import LiveEnvironment
 from tests.service.postgres import drop_database, fresh_database
 
 FAKE_DETECTOR = "tests.service.fake_detector:FakeLaneDetector"
@@ -129,3 +130,18 @@ def blob_files(settings: Settings) -> list[Path]:
 def row_count(service: Service, table: str) -> int:
     with service.sessions() as s:
         return s.execute(text(f"SELECT count(*) FROM {table}")).scalar_one()
+
+
+@pytest.fixture
+def live(tmp_path):
+    """Makes ``LiveEnvironment`` s (processes started as docker-compose starts them); each is
+    closed at the end of the test."""
+    envs = []
+
+    def make(**extra):
+        envs.append(LiveEnvironment(tmp_path, **extra))
+        return envs[-1]
+
+    yield make
+    for e in envs:
+        e.close()

@@ -85,6 +85,22 @@ class LiveEnvironment:
             drop_database(self.admin_url, self.database_url)
 
 
+def api_key(env: LiveEnvironment, *scopes: str) -> str:
+    args = ["--scopes", ",".join(scopes)] if scopes else []
+    return env.run("keys", "create", "live", *args).strip().splitlines()[-1]
+
+
+def start_api(env: LiveEnvironment, name: str = "api"):
+    """``lanemap serve --no-workers`` on a free port, ready; a client of it with a new key."""
+    from mapping_service.http_client import LaneMapClient
+
+    port = free_port()
+    env.start(name, "serve", "--no-workers", "--host", "127.0.0.1", "--port", str(port))
+    client = LaneMapClient(f"http://127.0.0.1:{port}", api_key(env))
+    client.wait_ready(timeout_s=60)
+    return client
+
+
 def wait_for(condition, timeout_s: float, what: str, every_s: float = 0.2):
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:

@@ -8,45 +8,18 @@ from __future__ import annotations
 import json
 import signal
 
-import pytest
 from sqlalchemy import text
 
 from mapping_service.database import make_engine
-from mapping_service.http_client import LaneMapClient
 from tests.service.conftest import FAKE_DETECTOR
-from tests.service.live import LiveEnvironment, free_port, wait_for
-
-
-@pytest.fixture
-def live(tmp_path):
-    envs = []
-
-    def make(**extra):
-        envs.append(LiveEnvironment(tmp_path, **extra))
-        return envs[-1]
-
-    yield make
-    for e in envs:
-        e.close()
-
-
-def _key(env: LiveEnvironment) -> str:
-    return env.run("keys", "create", "e2e").strip().splitlines()[-1]
-
-
-def _api(env: LiveEnvironment) -> LaneMapClient:
-    port = free_port()
-    env.start("api", "serve", "--no-workers", "--host", "127.0.0.1", "--port", str(port))
-    client = LaneMapClient(f"http://127.0.0.1:{port}", _key(env))
-    client.wait_ready(timeout_s=60)
-    return client
+from tests.service.live import LiveEnvironment, start_api, wait_for
 
 
 def test_end_to_end_with_the_real_networks(live, corner):
     # One traversal publishes nothing by default; here one is enough to find it on the map.
     env = live(LANEMAP_PUBLISH_MIN_TRAVERSALS="1", LANEMAP_PUBLISH_MIN_DEVICES="1")
     env.run("migrate")
-    client = _api(env)
+    client = start_api(env)
     env.start("calibration-worker", "worker", "--queues", "calibration")
     env.start("lane-worker", "worker", "--queues", "lanes,map")
     started = json.loads((corner / "gps_truth.json").read_text())["recorded_at"]
@@ -93,7 +66,7 @@ def test_a_worker_killed_mid_segment_is_finished_after_restart_without_duplicate
         LANEMAP_STUCK_AFTER_S="3",
     )  # fmt: skip
     env.run("migrate")
-    client = _api(env)
+    client = start_api(env)
     worker = env.start("worker", "worker")
     seg_id = client.upload(corner / "video.mp4", corner / "gps.csv").json()["id"]
 

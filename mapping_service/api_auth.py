@@ -33,5 +33,5 @@ def require_contributor(request: Request, session, scope: str = "upload") -> Con
         raise ApiError(401, "the API key is unknown or revoked", headers=CHALLENGE)
     if not allows(contributor, scope):
         raise ApiError(403, f"this key has no '{scope}' scope (it has {contributor.scopes})")
-    request.app.state.lanemap.limits.request(contributor.id)
+    request.app.state.lanemap.limits.request(contributor.key_prefix)
     return contributor

@@ -80,24 +80,25 @@ class Limits:
     requests_per_minute: int  # per key; 0: no limit
     daily_upload_bytes: int  # per key, UTC days; 0: no limit
 
-    def request(self, contributor_id: int, now: float | None = None) -> None:
-        """Counts one request of the key; raises once the minute's allowance is spent."""
+    def request(self, key_id: str, now: float | None = None) -> None:
+        """Counts one request of the key (``key_id``: its prefix, never reused, unlike a row
+        id after a database is rebuilt); raises once the minute's allowance is spent."""
         if not self.requests_per_minute:
             return
         now = time.time() if now is None else now
-        if self.counters.add(f"req:{contributor_id}", 1, 60, now) > self.requests_per_minute:
+        if self.counters.add(f"req:{key_id}", 1, 60, now) > self.requests_per_minute:
             raise LimitExceededError(
                 f"more than {self.requests_per_minute} requests a minute with this key",
                 60 - now % 60,
             )
 
-    def upload_bytes(self, contributor_id: int, amount: int, now: float | None = None) -> None:
+    def upload_bytes(self, key_id: str, amount: int, now: float | None = None) -> None:
         """Counts ``amount`` uploaded bytes of the key (every byte received, accepted or not);
         raises once the day's quota is passed."""
         if not self.daily_upload_bytes:
             return
         now = time.time() if now is None else now
-        if self.counters.add(f"bytes:{contributor_id}", amount, DAY_S, now) > (
+        if self.counters.add(f"bytes:{key_id}", amount, DAY_S, now) > (
             self.daily_upload_bytes
         ):
             raise LimitExceededError(

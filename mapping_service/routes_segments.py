@@ -51,21 +51,23 @@ def _accept(st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: 
     return accepted
 
 
-def _contributor_id(st: ServiceState, request: Request) -> int:
+def _uploader(st: ServiceState, request: Request) -> tuple[int, str]:
+    """The uploading contributor's id and key prefix (what the quota is counted by)."""
     with st.sessions() as session:
-        return require_contributor(request, session).id
+        who = require_contributor(request, session)
+        return who.id, who.key_prefix
 
 
-async def _counted(body, limits, contributor_id: int, every: int = 4 * 1024 * 1024):
+async def _counted(body, limits, key_id: str, every: int = 4 * 1024 * 1024):
     """The body, its bytes counted against the key's daily quota as they arrive."""
     pending = 0
     async for chunk in body:
         pending += len(chunk)
         if pending >= every:
-            await run_in_threadpool(limits.upload_bytes, contributor_id, pending)
+            await run_in_threadpool(limits.upload_bytes, key_id, pending)
             pending = 0
         yield chunk
-    await run_in_threadpool(limits.upload_bytes, contributor_id, pending)
+    await run_in_threadpool(limits.upload_bytes, key_id, pending)
 
 
 def _discard(st: ServiceState):
@@ -89,7 +91,7 @@ async def upload_segment(
 ):
     st = state(request)
     # Who is uploading, asked before the body is read, so a bad key costs no upload.
-    contributor_id = await run_in_threadpool(_contributor_id, st, request)
+    contributor_id, key_id = await run_in_threadpool(_uploader, st, request)
     limits = {"video": st.settings.max_video_bytes, "gps": st.settings.max_gps_bytes}
     length = request.headers.get("content-length")
     if length and length.isdigit() and int(length) > sum(limits.values()) + MULTIPART_SLACK:
@@ -98,9 +100,9 @@ async def upload_segment(
         raise ApiError(400, "an Idempotency-Key has 1 to 200 characters", "Idempotency-Key")
     body = request.stream()
     if length and length.isdigit():  # charged before reading: a spent quota costs no upload
-        await run_in_threadpool(st.limits.upload_bytes, contributor_id, int(length))
+        await run_in_threadpool(st.limits.upload_bytes, key_id, int(length))
     else:
-        body = _counted(body, st.limits, contributor_id)
+        body = _counted(body, st.limits, key_id)
     upload = await receive_upload(
         request.headers.get("content-type", ""), body, st.store, limits, _discard(st)
     )

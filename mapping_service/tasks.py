@@ -50,16 +50,17 @@ def run_stage(task, stage, segment_id: str, ctx: WorkerContext | None = None) ->
     name = getattr(stage, "__name__", "stage")
     with segment_context(segment_id):
         started = time.monotonic()
-        log.info("%s started (attempt %d)", name, task.request.retries + 1)
+        retries = task.request.retries if task is not None else 0
+        log.info("%s started (try %d)", name, retries + 1)
         try:
             outcome = stage(ctx, segment_id)
         except SegmentFailedError as err:
             outcome = _fail(ctx, segment_id, str(err))
         except Exception as err:
-            if task.request.retries < ctx.settings.task_max_retries:
+            if retries < ctx.settings.task_max_retries:
                 log.exception("%s: retrying after a fault", name)
                 TASK_FAILURES.labels(name, "retry").inc()
-                countdown = RETRY_BASE_S * 2**task.request.retries
+                countdown = RETRY_BASE_S * 2**retries
                 raise task.retry(exc=err, countdown=countdown) from err
             outcome = _fail(ctx, segment_id, f"{type(err).__name__}: {err}")
         seconds = time.monotonic() - started

@@ -31,7 +31,9 @@ class LiveEnvironment:
     def __init__(self, tmp: Path, **extra: str):
         admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
         self.admin_url = admin_url
-        if admin_url:
+        if "LANEMAP_DATABASE_URL" in extra:  # a database of the test's own (it cleans up)
+            db_url, self.admin_url = extra["LANEMAP_DATABASE_URL"], None
+        elif admin_url:
             db_url = fresh_database(admin_url, "lanemap_live")
         else:
             db_url = f"sqlite:///{tmp / 'live.sqlite'}"

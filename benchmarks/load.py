@@ -1,0 +1,185 @@
+"""The API under load, on PostGIS and Redis: map readers and uploaders at the same time.
+
+    python benchmarks/load.py [--readers 200] [--uploaders 20] [--seconds 60]
+        [--upload-mb 50] [--lanes 1000000] [--think-s 1.0]
+        [--postgres postgresql://postgres@127.0.0.1:5432/postgres] [--redis redis://127.0.0.1:6379/12]
+
+The map is benchmarks/map_query.py's (``--lanes`` lane lines along 2 km drives, built once
+and kept under benchmarks/.data). The API runs as its own process (``lanemap serve
+--no-workers``; no worker takes the queued segments, so the load is the API's alone).
+
+- Readers: ``--readers`` clients, each on its own keep-alive connection, asking
+  ``/map/lanes`` for a random box of about 1 km and then waiting ``--think-s`` (±50 %, a person
+  panning a map) before the next; one process of asyncio streams.
+- Uploaders: ``--uploaders`` clients, each with its own API key, uploading a real H.264 video
+  of ``--upload-mb`` MB and its GPS track over and over (each key's first upload is a new
+  segment, the later ones duplicates: every byte is still received, hashed and written, and
+  the disk holds one copy); another process.
+
+Prints requests/s, p50/p99 latency and errors of each, and the API's resident memory
+(sampled every 0.5 s: at the start of the load, its peak, and at the end).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+# Siblings after the packages (benchmarks/calibration.py would shadow the package).
+HERE = str(Path(__file__).parent.resolve())
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(HERE)] + [HERE]
+
+import numpy as np  # noqa: E402
+from load_clients import make_upload, multipart, reader_loop, uploader_loop  # noqa: E402
+from map_query import boxes, prepare  # noqa: E402
+
+from mapping_service.api_keys import create_key  # noqa: E402
+from mapping_service.database import make_engine, session_factory, unit_of_work  # noqa: E402
+from mapping_service.http_client import LaneMapClient  # noqa: E402
+
+DATA = Path(__file__).parent / ".data" / "load"
+
+
+def _readers(port, n, seconds, think_s, queue):
+    bxs = [f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}" for b in boxes(1000.0, 500, 7)]
+    out: list = []
+
+    async def run():
+        until = time.monotonic() + seconds
+        await asyncio.gather(*(reader_loop(port, bxs, until, think_s, out) for _ in range(n)))
+
+    asyncio.run(run())
+    queue.put(out)
+
+
+def _uploaders(port, keys, video, gps, seconds, queue):
+    body = multipart(Path(video).read_bytes(), Path(gps).read_bytes())
+    out: list = []
+
+    async def run():
+        until = time.monotonic() + seconds
+        await asyncio.gather(*(uploader_loop(port, k, body, until, out) for k in keys))
+
+    asyncio.run(run())
+    queue.put(out)
+
+
+def _rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _row(name: str, results: list, seconds: float) -> dict:
+    lat = np.array([t for t, s in results if s and s < 400]) * 1e3
+    errors = sum(1 for _, s in results if not s or s >= 400)
+    p50, p99 = np.percentile(lat, [50, 99]) if len(lat) else (np.nan, np.nan)
+    return {
+        "name": name,
+        "n": len(results),
+        "rps": len(results) / seconds,
+        "p50": p50,
+        "p99": p99,
+        "errors": errors,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--readers", type=int, default=200)
+    ap.add_argument("--uploaders", type=int, default=20)
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--baseline-s", type=float, default=20.0, help="readers alone, first")
+    ap.add_argument("--upload-mb", type=int, default=50)
+    ap.add_argument("--lanes", type=int, default=1_000_000)
+    ap.add_argument("--think-s", type=float, default=1.0)
+    ap.add_argument("--postgres", default="postgresql://postgres@127.0.0.1:5432/postgres")
+    ap.add_argument("--redis", default="redis://127.0.0.1:6379/12")
+    ap.add_argument("--port", type=int, default=8791)
+    args = ap.parse_args()
+
+    url = prepare("postgis", args.lanes, args.postgres)
+    video, gps = make_upload(DATA, args.upload_mb)
+    with unit_of_work(session_factory(make_engine(url))) as s:
+        keys = [create_key(s, f"load-{i}", ["upload"]).key for i in range(args.uploaders)]
+    env = {
+        **os.environ,
+        "LANEMAP_DATABASE_URL": url,
+        "LANEMAP_BROKER_URL": args.redis,
+        "LANEMAP_DATA_DIR": str(DATA / "api"),
+    }
+    lanemap = str(Path(sys.executable).parent / "lanemap")
+    api = subprocess.Popen(
+        [lanemap, "serve", "--no-workers", "--port", str(args.port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    rows, memory = [], []
+    try:
+        LaneMapClient(f"http://127.0.0.1:{args.port}").wait_ready(60)
+        ctx = mp.get_context("fork")
+        q = ctx.Queue()
+        base = ctx.Process(
+            target=_readers, args=(args.port, args.readers, args.baseline_s, args.think_s, q)
+        )
+        base.start()
+        rows.append(_row("map readers alone", q.get(), args.baseline_s))
+        base.join()
+        sampling, start_rss = threading.Event(), _rss_mb(api.pid)
+
+        def sample():
+            while not sampling.wait(0.5):
+                memory.append(_rss_mb(api.pid))
+
+        threading.Thread(target=sample, daemon=True).start()
+        readers = ctx.Process(
+            target=_readers, args=(args.port, args.readers, args.seconds, args.think_s, q)
+        )
+        ups = ctx.Process(
+            target=_uploaders, args=(args.port, keys, str(video), str(gps), args.seconds, q)
+        )
+        readers.start()
+        ups.start()
+        first, second = q.get(), q.get()
+        readers.join()
+        ups.join()
+        sampling.set()
+        # The readers' results are (latency, status) of GETs; tell them apart by count.
+        read, up = (first, second) if len(first) > len(second) else (second, first)
+        rows.append(_row("map readers, with uploads", read, args.seconds))
+        rows.append(_row(f"uploaders of {video.stat().st_size / 1e6:.0f} MB", up, args.seconds))
+        end_rss = _rss_mb(api.pid)
+    finally:
+        api.terminate()
+        api.wait(timeout=60)
+    mb_s = rows[-1]["n"] * video.stat().st_size / 1e6 / args.seconds
+    print(
+        f"\n{args.readers} readers (1 km boxes, think {args.think_s} s) and {args.uploaders} "
+        f"uploaders for {args.seconds:.0f} s, on PostGIS ({args.lanes} lanes) and Redis\n"
+    )
+    print("| clients | requests | requests/s | p50 (ms) | p99 (ms) | errors |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['name']} | {r['n']} | {r['rps']:.1f} | {r['p50']:.1f} | {r['p99']:.1f} | "
+            f"{r['errors']} |"
+        )
+    print(
+        f"\nuploaded {mb_s:.0f} MB/s; API resident memory: {start_rss:.0f} MB at the start of "
+        f"the load, {max(memory, default=end_rss):.0f} MB at its peak, {end_rss:.0f} MB at "
+        "the end"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

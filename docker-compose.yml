@@ -30,7 +30,8 @@ services:
 
   redis:
     image: redis:7
-    command: ["redis-server", "--appendonly", "yes"]
+    # Every queued job is on disk before Redis answers: a crash loses none.
+    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "always"]
     volumes:
       - redisdata:/data
     healthcheck:
@@ -66,7 +67,7 @@ services:
 
   calibration-worker:
     <<: *lanemap
-    command: ["lanemap", "worker", "--queues", "calibration"]
+    command: ["lanemap", "worker", "--queues", "calibration", "--metrics-port", "9100"]
     stop_grace_period: 5m  # a worker finishes its segment before it stops
     depends_on:
       migrate:
@@ -76,7 +77,7 @@ services:
 
   lane-worker:
     <<: *lanemap
-    command: ["lanemap", "worker", "--queues", "lanes,map"]
+    command: ["lanemap", "worker", "--queues", "lanes,map", "--metrics-port", "9100"]
     stop_grace_period: 5m
     depends_on:
       migrate:

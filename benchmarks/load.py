@@ -2,11 +2,13 @@
 
     python benchmarks/load.py [--readers 200] [--uploaders 20] [--seconds 60]
         [--upload-mb 50] [--lanes 1000000] [--think-s 1.0]
-        [--postgres postgresql://postgres@127.0.0.1:5432/postgres] [--redis redis://127.0.0.1:6379/12]
+        [--warmup-s 10] [--baseline-s 20] [--api-processes 1] [--postgres postgresql://postgres@127.0.0.1:5432/postgres]
+        [--redis redis://127.0.0.1:6379/12]
 
 The map is benchmarks/map_query.py's (``--lanes`` lane lines along 2 km drives, built once
-and kept under benchmarks/.data). The API runs as its own process (``lanemap serve
---no-workers``; no worker takes the queued segments, so the load is the API's alone).
+and kept under benchmarks/.data). The API runs as its own processes (``lanemap serve
+--no-workers --processes N``; no worker takes the queued segments, so the load is the API's
+alone).
 
 - Readers: ``--readers`` clients, each on its own keep-alive connection, asking
   ``/map/lanes`` for a random box of about 1 km and then waiting ``--think-s`` (±50 %, a person
@@ -47,13 +49,19 @@ from mapping_service.http_client import LaneMapClient  # noqa: E402
 DATA = Path(__file__).parent / ".data" / "load"
 
 
+def _boxes() -> list[str]:
+    return [f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}" for b in boxes(1000.0, 500, 7)]
+
+
 def _readers(port, n, seconds, think_s, queue):
-    bxs = [f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}" for b in boxes(1000.0, 500, 7)]
+    bxs = _boxes()
     out: list = []
 
     async def run():
         until = time.monotonic() + seconds
-        await asyncio.gather(*(reader_loop(port, bxs, until, think_s, out) for _ in range(n)))
+        await asyncio.gather(
+            *(reader_loop(port, bxs, until, think_s, out, seed) for seed in range(n))
+        )
 
     asyncio.run(run())
     queue.put(out)
@@ -72,10 +80,19 @@ def _uploaders(port, keys, video, gps, seconds, queue):
 
 
 def _rss_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    return float("nan")
+    """Resident memory of the process and its children (the API's processes), MB."""
+    total, todo = 0.0, [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1]) / 1024
+            for task in Path(f"/proc/{p}/task").iterdir():
+                todo += [int(c) for c in (task / "children").read_text().split()]
+        except FileNotFoundError:  # it ended meanwhile
+            continue
+    return total
 
 
 def _row(name: str, results: list, seconds: float) -> dict:
@@ -97,6 +114,7 @@ def main() -> int:
     ap.add_argument("--readers", type=int, default=200)
     ap.add_argument("--uploaders", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--warmup-s", type=float, default=10.0, help="readers, not counted")
     ap.add_argument("--baseline-s", type=float, default=20.0, help="readers alone, first")
     ap.add_argument("--upload-mb", type=int, default=50)
     ap.add_argument("--lanes", type=int, default=1_000_000)
@@ -104,6 +122,7 @@ def main() -> int:
     ap.add_argument("--postgres", default="postgresql://postgres@127.0.0.1:5432/postgres")
     ap.add_argument("--redis", default="redis://127.0.0.1:6379/12")
     ap.add_argument("--port", type=int, default=8791)
+    ap.add_argument("--api-processes", type=int, default=1)
     args = ap.parse_args()
 
     url = prepare("postgis", args.lanes, args.postgres)
@@ -118,16 +137,35 @@ def main() -> int:
     }
     lanemap = str(Path(sys.executable).parent / "lanemap")
     api = subprocess.Popen(
-        [lanemap, "serve", "--no-workers", "--port", str(args.port)],
+        [
+            lanemap,
+            "serve",
+            "--no-workers",
+            "--port",
+            str(args.port),
+            "--processes",
+            str(args.api_processes),
+        ],
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
     rows, memory = [], []
     try:
-        LaneMapClient(f"http://127.0.0.1:{args.port}").wait_ready(60)
+        client = LaneMapClient(f"http://127.0.0.1:{args.port}")
+        client.wait_ready(60)
+        sample = [client.http.get("/map/lanes", params={"bbox": b, "limit": 1000}).json()
+                  for b in _boxes()[:20]]  # fmt: skip
+        features = float(np.median([len(fc["features"]) for fc in sample]))
+        assert features > 0, "the benchmark map publishes nothing"
         ctx = mp.get_context("fork")
         q = ctx.Queue()
+        warm = ctx.Process(
+            target=_readers, args=(args.port, args.readers, args.warmup_s, args.think_s, q)
+        )
+        warm.start()
+        q.get()  # not counted: connections opened, caches and pools filled
+        warm.join()
         base = ctx.Process(
             target=_readers, args=(args.port, args.readers, args.baseline_s, args.think_s, q)
         )
@@ -164,7 +202,8 @@ def main() -> int:
     mb_s = rows[-1]["n"] * video.stat().st_size / 1e6 / args.seconds
     print(
         f"\n{args.readers} readers (1 km boxes, think {args.think_s} s) and {args.uploaders} "
-        f"uploaders for {args.seconds:.0f} s, on PostGIS ({args.lanes} lanes) and Redis\n"
+        f"uploaders for {args.seconds:.0f} s, {args.api_processes} API process(es), on PostGIS "
+        f"({args.lanes} lanes; {features:.0f} features per answer, median) and Redis\n"
     )
     print("| clients | requests | requests/s | p50 (ms) | p99 (ms) | errors |")
     print("|---|---|---|---|---|---|")

@@ -12,6 +12,10 @@ from pathlib import Path
 import av
 import numpy as np
 
+#: The readers' buffer: a whole answer (about 600 kB), so that reading one is not paused and
+#: resumed in 64 kB steps (asyncio's default), which costs the client more than the server.
+LIMIT = 4 * 1024 * 1024
+
 
 def make_upload(folder: Path, megabytes: int) -> tuple[Path, Path]:
     """``video.mp4`` (640x480 noise, lossless H.264, so each frame is large) of at least
@@ -48,20 +52,27 @@ async def _response(reader: asyncio.StreamReader) -> tuple[int, bytes]:
     return status, await reader.readexactly(length)
 
 
-async def reader_loop(port: int, boxes: list[str], until: float, think_s: float, out: list):
-    """Appends (latency s, status) per request until ``until`` (monotonic)."""
-    r, w = await asyncio.open_connection("127.0.0.1", port)
-    rnd = random.Random(id(out) ^ len(boxes))
+async def reader_loop(
+    port: int, boxes: list[str], until: float, think_s: float, out: list, seed: int
+):
+    """Appends (latency s, status) per request until ``until`` (monotonic). Each reader has
+    its own ``seed``: readers that waited alike would ask all at once, in bursts."""
+    r, w = await asyncio.open_connection("127.0.0.1", port, limit=LIMIT)
+    rnd = random.Random(seed)
     await asyncio.sleep(rnd.uniform(0, think_s))  # readers do not start in step
     while time.monotonic() < until:
         box = rnd.choice(boxes)
+        request = f"GET /map/lanes?bbox={box}&limit=1000 HTTP/1.1\r\nHost: x\r\n\r\n".encode()
         t = time.perf_counter()
-        try:
-            w.write(f"GET /map/lanes?bbox={box}&limit=1000 HTTP/1.1\r\nHost: x\r\n\r\n".encode())
-            status, _ = await _response(r)
-        except (OSError, asyncio.IncompleteReadError):
-            status = 0
-            r, w = await asyncio.open_connection("127.0.0.1", port)
+        status = 0
+        for _ in range(2):  # a kept-alive connection the server closed is opened anew, once
+            try:
+                w.write(request)
+                status, _ = await _response(r)
+                break
+            except (OSError, asyncio.IncompleteReadError):
+                w.close()
+                r, w = await asyncio.open_connection("127.0.0.1", port, limit=LIMIT)
         out.append((time.perf_counter() - t, status))
         await asyncio.sleep(think_s * rnd.uniform(0.5, 1.5))
     w.close()
@@ -92,7 +103,7 @@ async def uploader_loop(port: int, key: str, body: list[bytes], until: float, ou
     while time.monotonic() < until:
         t = time.perf_counter()
         try:
-            r, w = await asyncio.open_connection("127.0.0.1", port)
+            r, w = await asyncio.open_connection("127.0.0.1", port, limit=LIMIT)
             w.write(
                 (
                     f"POST /segments HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {key}\r\n"

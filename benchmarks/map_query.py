@@ -39,7 +39,7 @@ LON0, LAT0, SIDE_M, M_PER_DEG_LAT = 5.0, 52.0, 40_000.0, 111_320.0
 M_PER_DEG_LON = M_PER_DEG_LAT * np.cos(np.radians(LAT0))
 PAGE = 1000
 COLUMNS = "category, n_observations, n_contributors, confidence, updated_at, coordinates, "
-COLUMNS += "min_lon, min_lat, max_lon, max_lat"
+COLUMNS += "min_lon, min_lat, max_lon, max_lat, published"
 
 
 def lanes(n: int, seed: int = 0):
@@ -65,13 +65,13 @@ def lanes(n: int, seed: int = 0):
             coords = ",".join(f"[{a:.7f},{b:.7f},{c:.2f}]" for a, b, c in zip(lon[i], lat[i], h[i]))
             yield (
                 1 + (start + i) % 20, 1, 1, 0.9, "2026-12-01T00:00:00+00:00", f"[{coords}]",
-                lon[i].min(), lat[i].min(), lon[i].max(), lat[i].max(),
+                lon[i].min(), lat[i].min(), lon[i].max(), lat[i].max(), True,
             )  # fmt: skip
 
 
 def fill_sqlite(url: str, n: int) -> None:
     engine = make_engine(url)
-    marks = ",".join("?" * 10)
+    marks = ",".join("?" * 11)
     with engine.begin() as conn:
         cur = conn.connection.cursor()
         batch = []
@@ -121,7 +121,8 @@ def migrate_in_place(backend: str, url: str) -> None:
 
 def prepare(backend: str, n: int, postgres: str) -> str:
     DATA.mkdir(parents=True, exist_ok=True)
-    marker = DATA / f"{backend}-{n}.ready"
+    # A map filled before the fill set ``published`` (migration 0003) shows readers nothing.
+    marker = DATA / f"{backend}-{n}-published.ready"
     if backend == "sqlite":
         url = f"sqlite:///{(DATA / f'map-{n}.sqlite').resolve()}"
     else:

@@ -8,7 +8,7 @@ import contextlib
 import contextvars
 import json
 import logging
-import sys
+import logging.config
 from datetime import UTC, datetime
 
 _segment: contextvars.ContextVar[str | None] = contextvars.ContextVar("segment_id", default=None)
@@ -46,14 +46,31 @@ class JsonFormatter(logging.Formatter):
         return json.dumps(line, ensure_ascii=False)
 
 
-def configure_logging(fmt: str = "json", level: int = logging.INFO) -> None:
-    """The root logger writes to standard error, as JSON lines (``fmt="json"``) or as text."""
-    handler = logging.StreamHandler(sys.stderr)
-    handler.addFilter(SegmentFilter())
-    if fmt == "json":
-        handler.setFormatter(JsonFormatter())
-    else:
-        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s %(message)s"))
-    root = logging.getLogger()
-    root.handlers = [handler]
-    root.setLevel(level)
+def logging_config(fmt: str = "json", level: str = "INFO") -> dict:
+    """A ``logging.config.dictConfig`` dict: the root logger writes to standard error, as JSON
+    lines (``fmt="json"``) or as text; uvicorn's loggers pass their lines up to it. (A dict,
+    so that uvicorn applies it again in each worker process it starts.)"""
+    text = {"format": "%(asctime)s %(levelname)s %(name)s %(message)s"}
+    return {
+        "version": 1,
+        "disable_existing_loggers": False,
+        "filters": {"segment": {"()": SegmentFilter}},
+        "formatters": {"line": {"()": JsonFormatter} if fmt == "json" else text},
+        "handlers": {
+            "stderr": {
+                "class": "logging.StreamHandler",
+                "stream": "ext://sys.stderr",
+                "formatter": "line",
+                "filters": ["segment"],
+            },
+        },
+        "root": {"handlers": ["stderr"], "level": level},
+        "loggers": {
+            name: {"handlers": [], "propagate": True}
+            for name in ("uvicorn", "uvicorn.error", "uvicorn.access")
+        },
+    }
+
+
+def configure_logging(fmt: str = "json", level: str = "INFO") -> None:
+    logging.config.dictConfig(logging_config(fmt, level))

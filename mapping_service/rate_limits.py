@@ -98,9 +98,7 @@ class Limits:
         if not self.daily_upload_bytes:
             return
         now = time.time() if now is None else now
-        if self.counters.add(f"bytes:{key_id}", amount, DAY_S, now) > (
-            self.daily_upload_bytes
-        ):
+        if self.counters.add(f"bytes:{key_id}", amount, DAY_S, now) > (self.daily_upload_bytes):
             raise LimitExceededError(
                 f"this key's daily upload quota of {self.daily_upload_bytes} bytes is used up "
                 "(it renews at 00:00 UTC)",

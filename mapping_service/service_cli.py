@@ -23,6 +23,11 @@ def _configure(args: argparse.Namespace):
     return settings
 
 
+#: How long an idle client connection stays open: a map viewer asks again every few seconds
+#: (uvicorn's own 5 s would make it connect anew each time); nginx's default.
+KEEP_ALIVE_S = 75
+
+
 def _period(settings) -> float:
     return max(1.0, min(300.0, settings.stuck_after_s / 2))
 
@@ -33,12 +38,19 @@ def _serve(args: argparse.Namespace) -> int:
     from mapping_service.migrations import upgrade
 
     upgrade(settings.resolved_database_url)
-    app = create_app(settings)
     if args.no_workers:
         import uvicorn
 
-        uvicorn.run(app, host=args.host, port=args.port, log_config=None)
+        from mapping_service.log_context import logging_config
+
+        # Several processes share the port; each builds its app from the same environment.
+        uvicorn.run(
+            "mapping_service.app:create_app", factory=True, host=args.host, port=args.port,
+            workers=args.processes, log_config=logging_config(settings.log_format),
+            timeout_keep_alive=KEEP_ALIVE_S,
+        )  # fmt: skip
         return 0
+    app = create_app(settings)
     from mapping_service.celery_app import QUEUES
     from mapping_service.worker_runner import serve_embedded
 
@@ -140,6 +152,7 @@ def add_service_commands(sub) -> None:
     serve.add_argument("--port", type=int, default=8000)
     serve.add_argument("--data-dir", **data_dir)
     serve.add_argument("--no-workers", action="store_true", help="the API alone")
+    serve.add_argument("--processes", type=int, default=1, help="API processes (with --no-workers)")
     serve.set_defaults(func=_serve)
 
     worker = sub.add_parser("worker", help="run a worker for some queues")

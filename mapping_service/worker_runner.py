@@ -55,7 +55,9 @@ def serve_embedded(app, host: str, port: int, queues: list[str], period_s: float
     """The API on a thread and a worker in the main thread (Celery wants the signals)."""
     import uvicorn
 
-    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_config=None))
+    server = uvicorn.Server(
+        uvicorn.Config(app, host=host, port=port, log_config=None, timeout_keep_alive=75)
+    )
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     try:

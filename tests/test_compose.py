@@ -47,5 +47,7 @@ def test_every_lanemap_command_parses():
         assert cmd[0] == "lanemap"
         args = parser.parse_args(cmd[1:])
         assert callable(args.func), name
-    queues = [services[n]["command"][-1] for n in ("calibration-worker", "lane-worker")]
-    assert sorted(",".join(queues).split(",")) == ["calibration", "lanes", "map"]
+    workers = [parser.parse_args(services[n]["command"][1:])
+               for n in ("calibration-worker", "lane-worker")]  # fmt: skip
+    assert sorted(",".join(w.queues for w in workers).split(",")) == ["calibration", "lanes", "map"]
+    assert all(w.metrics_port for w in workers)

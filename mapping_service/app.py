@@ -17,6 +17,7 @@ from mapping_service.database import engine_for, session_factory, unit_of_work
 from mapping_service.metrics import RequestMetrics, ServiceCollector
 from mapping_service.rate_limits import Limits, counters_for
 from mapping_service.settings import Settings, get_settings
+from mapping_service.upload_pacer import UploadPacer
 from mapping_service.worker_context import CeleryDispatcher, Dispatcher
 
 DESCRIPTION = """LaneMap turns dashcam video plus GPS from uncalibrated cameras into a lane-level
@@ -31,6 +32,7 @@ class ServiceState:
     store: LocalBlobStore
     dispatcher: Dispatcher
     limits: Limits
+    pacer: UploadPacer
 
 
 def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None = None) -> FastAPI:
@@ -54,8 +56,9 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
         settings.key_daily_upload_bytes,
     )
     app.state.lanemap = ServiceState(
-        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher, limits
-    )
+        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher, limits,
+        UploadPacer(settings.upload_bytes_per_s),
+    )  # fmt: skip
     install_error_handlers(app)
     _document_errors_as_json(app)
     from mapping_service.celery_app import QUEUES

@@ -98,7 +98,7 @@ async def upload_segment(
         raise BlobTooLargeError(sum(limits.values()))
     if idempotency_key is not None and not 0 < len(idempotency_key) <= 200:
         raise ApiError(400, "an Idempotency-Key has 1 to 200 characters", "Idempotency-Key")
-    body = request.stream()
+    body = st.pacer.paced(request.stream())
     if length and length.isdigit():  # charged before reading: a spent quota costs no upload
         await run_in_threadpool(st.limits.upload_bytes, key_id, int(length))
     else:

@@ -68,6 +68,9 @@ class Settings(BaseSettings):
     key_requests_per_minute: int = 600
     #: Bytes one API key may upload per UTC day, every byte received counted (0: no limit).
     key_daily_upload_bytes: int = 50 * 1024**3
+    #: The most bytes a second one API process reads of all uploads together (0: no cap):
+    #: bulk ingest then leaves the CPU to the map's readers.
+    upload_bytes_per_s: int = 0
     #: Where request and byte counts are kept so that every API process sees them: a Redis
     #: URL; default the broker when it is Redis, else the API process's memory (embedded).
     limits_url: str | None = None

@@ -7,6 +7,7 @@ import pytest
 
 from mapping_service.blob_store import BlobTooLargeError, LocalBlobStore
 from mapping_service.upload_checks import UploadRejectedError, check_track, probe_video
+from mapping_service.upload_pacer import UploadPacer
 
 
 def chunks(data: bytes, n: int = 1000):
@@ -101,3 +102,12 @@ def test_a_video_with_its_index_first_is_refused_when_cut_short(simulated, tmp_p
     with pytest.raises(UploadRejectedError, match="cut short") as err:
         probe_video(cut)
     assert err.value.field == "video"
+
+
+def test_the_upload_pacer_holds_uploads_to_its_rate():
+    pacer = UploadPacer(1_000_000)  # 1 MB/s
+    waits = [pacer.delay(10_000, now=0.0) for _ in range(200)]  # 2 MB at once
+    assert waits[:5] == [0.0] * 5  # the first 50 ms worth: a burst let through
+    assert waits[-1] == pytest.approx(2.0 - 0.05)  # the last chunk waits for the others
+    assert pacer.delay(10_000, now=10.0) == 0.0  # idle long enough: no debt carried
+    assert UploadPacer(0).delay(10**9, now=0.0) == 0.0  # no cap

@@ -2,7 +2,8 @@
 
     python benchmarks/load.py [--readers 200] [--uploaders 20] [--seconds 60]
         [--upload-mb 50] [--lanes 1000000] [--think-s 1.0]
-        [--warmup-s 10] [--baseline-s 20] [--api-processes 1] [--postgres postgresql://postgres@127.0.0.1:5432/postgres]
+        [--warmup-s 10] [--baseline-s 20] [--api-processes 1]
+        [--postgres postgresql://postgres@127.0.0.1:5432/postgres]
         [--redis redis://127.0.0.1:6379/12]
 
 The map is benchmarks/map_query.py's (``--lanes`` lane lines along 2 km drives, built once

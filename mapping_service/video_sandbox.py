@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -47,6 +48,20 @@ def _limit_child(memory_bytes: int, cpu_s: int):
     return apply
 
 
+#: The free space ``/dev/shm`` must have to take the frames (a container's is 64 MB unless
+#: configured: then the data folder's disk takes them).
+SHM_MIN_FREE = 4 * 1024**3
+
+
+def _in_memory() -> Path | None:
+    """A memory-backed folder for the frames handed back (``/dev/shm``), where it is big."""
+    shm = Path("/dev/shm")
+    if not (shm.is_dir() and os.access(shm, os.W_OK)):
+        return None
+    st = os.statvfs(shm)
+    return shm / "lanemap" if st.f_bavail * st.f_frsize >= SHM_MIN_FREE else None
+
+
 def decode_sandboxed(
     path: Path, fps: float, width: int, height: int, limits: DecodeLimits, tmp_dir: Path
 ) -> WorkingFrames:
@@ -56,6 +71,7 @@ def decode_sandboxed(
         container_of(path)  # a file that is not a known container never reaches FFmpeg
     except ValueError as err:
         raise SegmentFailedError(str(err)) from None
+    tmp_dir = _in_memory() or tmp_dir
     tmp_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=tmp_dir) as tmp:
         out = Path(tmp) / "frames.npy"
@@ -81,7 +97,9 @@ def decode_sandboxed(
             code = done.returncode
             raise SegmentFailedError(f"the video cannot be decoded (exit {code}): {last}")
         meta = json.loads(done.stdout.strip().splitlines()[-1])
-        frames = np.load(out)
+        # Mapped, not read: the pages are shared with the file (copied only if written), and
+        # the mapping outlives the file's name, removed with the folder.
+        frames = np.load(out, mmap_mode="c")
     return WorkingFrames(frames, meta["fps"], meta["every"], tuple(meta["scale"]))
 
 

@@ -96,6 +96,28 @@ def _rss_mb(pid: int) -> float:
     return total
 
 
+def _served(port: int) -> dict[float, float]:
+    """The API's own count of /map/lanes answers by latency bucket (upper bound, s), read from
+    /metrics (one process: with several, each scrape reaches one of them)."""
+    import urllib.request
+
+    text = urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=30).read().decode()
+    out: dict[float, float] = {}
+    for line in text.splitlines():
+        if line.startswith("lanemap_http_request_duration_seconds_bucket") and (
+            'route="/map/lanes"' in line and 'status="200"' in line
+        ):
+            le = line.split('le="')[1].split('"')[0]
+            out[float(le)] = out.get(float(le), 0.0) + float(line.rsplit(" ", 1)[1])
+    return out
+
+
+def _within(before: dict, after: dict, bound_s: float) -> float:
+    """The share of the answers between two scrapes that the API served within ``bound_s``."""
+    total = after[float("inf")] - before.get(float("inf"), 0.0)
+    return (after[bound_s] - before.get(bound_s, 0.0)) / total if total else float("nan")
+
+
 def _row(name: str, results: list, seconds: float) -> dict:
     lat = np.array([t for t, s in results if s and s < 400]) * 1e3
     errors = sum(1 for _, s in results if not s or s >= 400)
@@ -186,6 +208,7 @@ def main() -> int:
         ups = ctx.Process(
             target=_uploaders, args=(args.port, keys, str(video), str(gps), args.seconds, q)
         )
+        served_before = _served(args.port) if args.api_processes == 1 else None
         readers.start()
         ups.start()
         first, second = q.get(), q.get()
@@ -197,6 +220,7 @@ def main() -> int:
         rows.append(_row("map readers, with uploads", read, args.seconds))
         rows.append(_row(f"uploaders of {video.stat().st_size / 1e6:.0f} MB", up, args.seconds))
         end_rss = _rss_mb(api.pid)
+        served_after = _served(args.port) if served_before is not None else None
     finally:
         api.terminate()
         api.wait(timeout=60)
@@ -218,6 +242,12 @@ def main() -> int:
         f"the load, {max(memory, default=end_rss):.0f} MB at its peak, {end_rss:.0f} MB at "
         "the end"
     )
+    if served_after is not None:
+        share = _within(served_before, served_after, 0.1)
+        print(
+            f"the API's own timing (its /metrics) of the map answers under uploads: {share:.1%} "
+            "within 100 ms"
+        )
     return 0
 
 

@@ -4,6 +4,7 @@ fields are collected, so no upload is ever whole in memory or copied through a s
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
 
@@ -34,6 +35,9 @@ class _Receiver:
         self.store, self.limits = store, limits
         self.upload = ReceivedUpload()
         self.writers: list[BlobWriter] = []
+        #: File parts received whole, their blobs not yet committed (commit flushes and
+        #: fsyncs: ``receive_upload`` does it off the event loop, which it would block).
+        self.finished: list[tuple[str, BlobWriter]] = []
         self._header_name, self._header_value = b"", b""
         self._headers: dict[bytes, bytes] = {}
         self._name: str | None = None
@@ -71,7 +75,7 @@ class _Receiver:
     def headers_finished(self) -> None:
         _, params = parse_options_header(self._headers.get(b"content-disposition", b""))
         name = params.get(b"name", b"").decode("utf-8", "replace")
-        if name in self.upload.blobs or name in self.upload.fields:
+        if name in self.upload.fields or any(n == name for n, _ in self.finished):
             raise UploadRejectedError(name, "the field is given more than once")
         self._name = name
         if name in FILE_FIELDS:
@@ -94,7 +98,7 @@ class _Receiver:
     def part_end(self) -> None:
         self.open_part = False
         if self._writer is not None:
-            self.upload.blobs[self._name] = self._writer.commit()
+            self.finished.append((self._name, self._writer))
         elif self._text is not None:
             try:
                 self.upload.fields[self._name] = self._text.decode("utf-8").strip()
@@ -125,6 +129,8 @@ async def receive_upload(
         parser.finalize()
         if receiver.open_part:
             raise MultipartParseError("it ends in the middle of a part")
+        for name, writer in receiver.finished:
+            receiver.upload.blobs[name] = await asyncio.to_thread(writer.commit)
     except MultipartParseError as err:
         _clean(receiver, discard)
         raise UploadRejectedError("body", f"the multipart body is malformed ({err})") from None

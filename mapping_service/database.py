@@ -14,6 +14,7 @@ from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
 SQLITE_BUSY_TIMEOUT_MS = 30_000
+POOL_SIZE = 20
 
 
 def _sqlite_pragmas(dbapi_connection, _record) -> None:
@@ -39,9 +40,14 @@ def make_engine(url: str) -> Engine:
     # 5 km box of benchmarks/map_query.py: 101 ms with both (17 ms of it JIT, the rest mostly
     # starting the workers) against 16 ms of work.
     options = "-c jit=off -c max_parallel_workers_per_gather=0"
+    # Connections past ``pool_size`` are closed when given back, so bursts of concurrent map
+    # reads above it would connect anew each time (a backend process started and
+    # authenticated, milliseconds of both processes' time): the pool keeps as many as the
+    # API's thread pool can use at once in practice.
     return create_engine(
-        url, pool_pre_ping=True, pool_size=5, max_overflow=10, connect_args={"options": options}
-    )
+        url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=10,
+        connect_args={"options": options},
+    )  # fmt: skip
 
 
 @lru_cache

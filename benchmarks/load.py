@@ -15,9 +15,9 @@ alone).
   ``/map/lanes`` for a random box of about 1 km and then waiting ``--think-s`` (±50 %, a person
   panning a map) before the next; one process of asyncio streams.
 - Uploaders: ``--uploaders`` clients, each with its own API key, uploading a real H.264 video
-  of ``--upload-mb`` MB and its GPS track over and over (each key's first upload is a new
-  segment, the later ones duplicates: every byte is still received, hashed and written, and
-  the disk holds one copy); another process.
+  of ``--upload-mb`` MB (benchmarks/upload.py's: 1280x720 noise) and its GPS track over
+  and over (each key's first upload is a new segment, the later ones duplicates: every byte
+  is still received, hashed and written, and the disk holds one copy); another process.
 
 Prints requests/s, p50/p99 latency and errors of each, and the API's resident memory
 (sampled every 0.5 s: at the start of the load, its peak, and at the end).
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import importlib.util
 import multiprocessing as mp
 import os
 import subprocess
@@ -35,13 +36,11 @@ import threading
 import time
 from pathlib import Path
 
-# Siblings after the packages (benchmarks/calibration.py would shadow the package).
-HERE = str(Path(__file__).parent.resolve())
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(HERE)] + [HERE]
+# This folder off the path (benchmarks/calibration.py would shadow the package); the sibling
+# scripts are loaded from their files.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 import numpy as np  # noqa: E402
-from load_clients import make_upload, multipart, reader_loop, uploader_loop  # noqa: E402
-from map_query import boxes, prepare  # noqa: E402
 
 from mapping_service.api_keys import create_key  # noqa: E402
 from mapping_service.database import make_engine, session_factory, unit_of_work  # noqa: E402
@@ -50,8 +49,21 @@ from mapping_service.http_client import LaneMapClient  # noqa: E402
 DATA = Path(__file__).parent / ".data" / "load"
 
 
+def _sibling(name: str):
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+clients, map_query, upload = (_sibling(n) for n in ("load_clients", "map_query", "upload"))
+
+
 def _boxes() -> list[str]:
-    return [f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}" for b in boxes(1000.0, 500, 7)]
+    return [
+        f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}" for b in map_query.boxes(1000.0, 500, 7)
+    ]
 
 
 def _readers(port, n, seconds, think_s, queue):
@@ -61,7 +73,7 @@ def _readers(port, n, seconds, think_s, queue):
     async def run():
         until = time.monotonic() + seconds
         await asyncio.gather(
-            *(reader_loop(port, bxs, until, think_s, out, seed) for seed in range(n))
+            *(clients.reader_loop(port, bxs, until, think_s, out, seed) for seed in range(n))
         )
 
     asyncio.run(run())
@@ -69,12 +81,12 @@ def _readers(port, n, seconds, think_s, queue):
 
 
 def _uploaders(port, keys, video, gps, seconds, queue):
-    body = multipart(Path(video).read_bytes(), Path(gps).read_bytes())
+    body = clients.multipart(Path(video).read_bytes(), Path(gps).read_bytes())
     out: list = []
 
     async def run():
         until = time.monotonic() + seconds
-        await asyncio.gather(*(uploader_loop(port, k, body, until, out) for k in keys))
+        await asyncio.gather(*(clients.uploader_loop(port, k, body, until, out) for k in keys))
 
     asyncio.run(run())
     queue.put(out)
@@ -148,8 +160,12 @@ def main() -> int:
     ap.add_argument("--api-processes", type=int, default=1)
     args = ap.parse_args()
 
-    url = prepare("postgis", args.lanes, args.postgres)
-    video, gps = make_upload(DATA, args.upload_mb)
+    url = map_query.prepare("postgis", args.lanes, args.postgres)
+    video = DATA / f"video-{args.upload_mb}mb.mp4"
+    if not video.exists():
+        DATA.mkdir(parents=True, exist_ok=True)
+        upload.make_video(video, args.upload_mb)  # and its track beside it
+    gps = video.with_name(video.stem + ".csv")
     with unit_of_work(session_factory(make_engine(url))) as s:
         keys = [create_key(s, f"load-{i}", ["upload"]).key for i in range(args.uploaders)]
     env = {

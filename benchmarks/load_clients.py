@@ -1,47 +1,15 @@
 """The clients of benchmarks/load.py: map readers and uploaders as asyncio streams (HTTP/1.1
-by hand, so that the clients spend as little of the shared CPU as a client can), and the
-upload itself (a real H.264 video of a given size with a GPS track that covers it)."""
+by hand, so that the clients spend as little of the shared CPU as a client can)."""
 
 from __future__ import annotations
 
 import asyncio
 import random
 import time
-from pathlib import Path
-
-import av
-import numpy as np
 
 #: The readers' buffer: a whole answer (about 600 kB), so that reading one is not paused and
 #: resumed in 64 kB steps (asyncio's default), which costs the client more than the server.
 LIMIT = 4 * 1024 * 1024
-
-
-def make_upload(folder: Path, megabytes: int) -> tuple[Path, Path]:
-    """``video.mp4`` (640x480 noise, lossless H.264, so each frame is large) of at least
-    ``megabytes`` MB and ``gps.csv`` covering it; made once."""
-    video, gps = folder / f"video-{megabytes}mb.mp4", folder / f"gps-{megabytes}mb.csv"
-    if video.exists() and gps.exists():
-        return video, gps
-    folder.mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng(0)
-    frames = 0
-    with av.open(str(video), "w", format="mp4") as out:
-        stream = out.add_stream("libx264", rate=10, options={"crf": "0", "preset": "ultrafast"})
-        stream.width, stream.height, stream.pix_fmt = 640, 480, "yuv420p"
-        size = 0
-        while size < megabytes * 1e6:
-            img = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
-            for packet in stream.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
-                size += packet.size
-                out.mux(packet)
-            frames += 1
-        for packet in stream.encode():
-            out.mux(packet)
-    t = np.arange(0.0, frames / 10 + 1.0, 0.1)
-    rows = [f"{s:.2f},{52.0 + 1e-4 * s:.7f},{5.0:.7f}" for s in t]
-    gps.write_text("t,lat,lon\n" + "\n".join(rows) + "\n")
-    return video, gps
 
 
 async def _response(reader: asyncio.StreamReader) -> tuple[int, bytes]:

@@ -30,7 +30,11 @@ class UploadPacer:
         if wait > 0:
             await asyncio.sleep(wait)
 
-    async def paced(self, body: AsyncIterator[bytes]) -> AsyncIterator[bytes]:
+    def paced(self, body: AsyncIterator[bytes]) -> AsyncIterator[bytes]:
+        """``body`` read no faster than the rate (itself, with no cap)."""
+        return self._paced(body) if self.rate > 0 else body
+
+    async def _paced(self, body: AsyncIterator[bytes]) -> AsyncIterator[bytes]:
         async for chunk in body:
             await self.take(len(chunk))
             yield chunk

@@ -26,8 +26,8 @@ from mapping_service.schemas import (
     error_responses,
 )
 from mapping_service.segment_service import Accepted, accept_upload, discard_blob
+from mapping_service.upload_checks import VideoLimits
 from mapping_service.upload_stream import ReceivedUpload, receive_upload
-from mapping_service.video_policy import VideoLimits
 
 log = logging.getLogger(__name__)
 router = APIRouter(tags=["segments"])

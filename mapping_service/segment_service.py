@@ -18,9 +18,8 @@ from mapping_service import segment_repository as repo
 from mapping_service.blob_store import BlobStore, StoredBlob
 from mapping_service.db_models import Segment
 from mapping_service.settings import PIPELINE_VERSION
-from mapping_service.upload_checks import UploadRejectedError, check_track, probe_video
+from mapping_service.upload_checks import UploadRejectedError, VideoLimits, check_track, probe_video
 from mapping_service.upload_stream import ReceivedUpload
-from mapping_service.video_policy import VideoLimits
 
 
 class Status(StrEnum):

@@ -45,7 +45,8 @@ def _fail(ctx: WorkerContext, segment_id: str, reason: str) -> str:
 
 def run_stage(task, stage, segment_id: str, ctx: WorkerContext | None = None) -> str:
     """Runs ``stage`` for the segment: bad data fails it with its reason, any other error is
-    retried with backoff until the retries are spent, then fails it."""
+    retried with backoff until the retries are spent, then fails it. ``task`` is the bound
+    Celery task (None when run outside one, as tests do)."""
     ctx = ctx or worker_context()
     name = getattr(stage, "__name__", "stage")
     with segment_context(segment_id):

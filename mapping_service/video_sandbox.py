@@ -2,7 +2,7 @@
 (``RLIMIT_AS``), its CPU time and its wall time, so that a crafted file (a decoder bug, a
 decompression bomb) costs the child, not the worker: the segment fails with the reason and
 the worker takes its next task. The child checks the container and stream again
-(``video_policy``) before it decodes, and hands the frames back as a ``.npy`` file.
+(``upload_checks``) before it decodes, and hands the frames back as a ``.npy`` file.
 
 Run as ``python -m mapping_service.video_sandbox JOB`` with JOB a JSON object (``video``,
 ``fps``, ``width``, ``height``, ``out``, ``limits``); it prints one JSON line (``fps``,
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mapping_service.stages import SegmentFailedError, WorkingFrames, read_working_frames
-from mapping_service.video_policy import VideoLimits, container_of, open_video
+from mapping_service.upload_checks import VideoLimits, container_of, open_video
 
 
 @dataclass(frozen=True)

@@ -118,17 +118,13 @@ def test_decoding_past_its_limits_fails_the_segment_not_the_worker(service, simu
         r = post(service, (folder / "video.mp4").read_bytes(), (folder / "gps.csv").read_bytes())
         ids.append(r.json()["id"])
 
-    class Task:  # what run_stage asks of a Celery task: its retry count
-        class request:  # noqa: N801
-            retries = 0
-
     service.settings.decode_memory_bytes = 256 * 1024**2  # too little for the decoding child
-    assert run_stage(Task, run_calibration, ids[0], service.ctx) == "failed"
+    assert run_stage(None, run_calibration, ids[0], service.ctx) == "failed"
     st = service.client.get(f"/segments/{ids[0]}", headers=service.auth()).json()
     assert "decod" in st["error"], st
     service.settings.decode_memory_bytes = 8 * 1024**3
     service.settings.decode_timeout_s = 0.5  # the child cannot even start in this time
-    assert run_stage(Task, run_calibration, ids[1], service.ctx) == "failed"
+    assert run_stage(None, run_calibration, ids[1], service.ctx) == "failed"
     st = service.client.get(f"/segments/{ids[1]}", headers=service.auth()).json()
     assert "longer than" in st["error"], st
     service.settings.decode_timeout_s = 600.0  # and the same worker goes on working

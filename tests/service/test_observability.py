@@ -17,11 +17,6 @@ from mapping_service.tasks import run_stage
 from tests.service.test_api_upload import post
 
 
-class Task:  # what run_stage asks of a Celery task: its retry count
-    class request:  # noqa: N801
-        retries = 0
-
-
 def _samples(service) -> dict:
     r = service.client.get("/metrics")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/plain")
@@ -64,7 +59,7 @@ def test_workers_count_stage_durations_and_failures(service, simulated):
 
     runs = value("lanemap_task_duration_seconds_count", task="broken", outcome="failed")
     failures = value("lanemap_task_failures_total", task="broken", kind="failed")
-    assert run_stage(Task, broken, seg_id, service.ctx) == "failed"
+    assert run_stage(None, broken, seg_id, service.ctx) == "failed"
     assert value("lanemap_task_duration_seconds_count", task="broken", outcome="failed") == (
         runs + 1
     )
@@ -88,7 +83,7 @@ def test_every_log_line_of_a_segments_processing_carries_its_id(service, simulat
     root.addHandler(handler)
     root.setLevel(logging.INFO)
     try:
-        assert run_stage(Task, run_calibration, seg_id, service.ctx) in (
+        assert run_stage(None, run_calibration, seg_id, service.ctx) in (
             "calibrated", "insufficient_rotation"
         )  # fmt: skip
     finally:

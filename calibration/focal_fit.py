@@ -93,10 +93,16 @@ class FocalFit:
     used: np.ndarray  # (N,) bool over the observations: which pairs the fit counted
 
 
+def band_coefficient(rz: np.ndarray, width: int) -> np.ndarray:
+    """``c`` of the paper's tolerance band: a pair turning by ``rz`` tolerates an estimate
+    ``2 f^2 / (W^2 |r_z|) = c f^2`` px either side of the focal length ``f``."""
+    return 2.0 / (width**2 * np.abs(np.asarray(rz, dtype=float)))
+
+
 def objective(f: np.ndarray, f_hat: np.ndarray, rz: np.ndarray, width: int) -> np.ndarray:
     """L(f) for every value in ``f`` (vectorised over f)."""
     f = np.atleast_1d(np.asarray(f, dtype=float))
-    c = 2.0 / (width**2 * np.abs(rz))
+    c = band_coefficient(rz, width)
     out = np.empty(len(f))
     for start in range(0, len(f), _CHUNK):
         fc = f[start : start + _CHUNK, None]
@@ -107,7 +113,7 @@ def objective(f: np.ndarray, f_hat: np.ndarray, rz: np.ndarray, width: int) -> n
 def breakpoints(f_hat: np.ndarray, rz: np.ndarray, width: int) -> np.ndarray:
     """Every f > 0 where some term of L changes its formula."""
     a = np.asarray(f_hat, dtype=float)
-    c = 2.0 / (width**2 * np.abs(rz))
+    c = band_coefficient(rz, width)
     points = [a]
     # f > f_i side: c f^2 - f + a = 0 has real roots when 1 - 4 a c >= 0.
     disc = 1.0 - 4.0 * a * c

@@ -40,7 +40,9 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
     from mapping_service.routes_contributors import router as contributors
     from mapping_service.routes_health import router as health
     from mapping_service.routes_map import router as map_router
+    from mapping_service.routes_segment_views import router as segment_views
     from mapping_service.routes_segments import router as segments
+    from mapping_service.routes_web import mount_page
 
     settings = settings or get_settings()
     settings.data_dir.mkdir(parents=True, exist_ok=True)
@@ -67,8 +69,9 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
     registry.register(ServiceCollector(app.state.lanemap, QUEUES))
     app.state.metrics = registry
     app.add_middleware(RequestMetrics, registry=registry)
-    for router in (segments, map_router, contributors, admin, health):
+    for router in (segment_views, segments, map_router, contributors, admin, health):
         app.include_router(router)
+    mount_page(app)
     return app
 
 

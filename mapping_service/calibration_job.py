@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from geometry.gps_files import read_track
 from mapping_service import segment_repository as repo
+from mapping_service.calibration_picture import pairs_json
 from mapping_service.camera_calibration import calibrate_frames
 from mapping_service.database import unit_of_work
 from mapping_service.segment_service import FINAL, Status
@@ -40,7 +41,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
     # Bounded memory: the fit runs on the working frames and is scaled back to the video.
     work = ctx.decode(ctx.store.local_path(video_key), fps, width, height)
     track = read_track(ctx.store.local_path(gps_key), recorded_at)
-    result, _ = calibrate_frames(
+    result, diag = calibrate_frames(
         work.frames,
         work.fps,
         ctx.estimator(),
@@ -59,6 +60,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
             other = repo.device_calibration(s, contributor_id, device_id)
             if other is not None:
                 data = {**other.result, "camera_source": "device", "frames_total": n_frames}
+        data["pairs"] = pairs_json(diag, result.width)  # this segment's own, for its picture
         repo.save_calibration(s, segment_id, PIPELINE_VERSION, data)
         status = Status.CALIBRATED if data["fx"] is not None else Status.INSUFFICIENT_ROTATION
         error = None

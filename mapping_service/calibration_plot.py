@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from calibration.focal_fit import band_coefficient
 from calibration.segment_calibration import SegmentCalibration
 from mapping_service.camera_calibration import CalibrationDiagnostics
 
@@ -42,7 +43,7 @@ def draw_calibration(cal: SegmentCalibration, diag: CalibrationDiagnostics, path
         f = cal.fx
         r = np.linspace(-rz_span, rz_span, 400)
         r = r[np.abs(r) > 1e-3]
-        band = 2 * f**2 / (cal.width**2 * np.abs(r))
+        band = band_coefficient(r, cal.width) * f**2
         for sign in (-1, 1):
             for side in (r < 0, r > 0):
                 pts = px(r[side], f + sign * band[side])

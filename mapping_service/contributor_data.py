@@ -1,8 +1,8 @@
 """Deleting a contributor's data, at their request or an operator's: their segments' videos,
-GPS tracks, cameras and lane observations go, and so at once do the map lanes those went into;
-the segments stay as tombstones (status ``deleted``, nothing of the recording left). The map
-lanes are then rebuilt from everyone else's traversals by ``map.refuse_area``, one task per
-overlapping area that is left."""
+GPS tracks, cameras, drawn frames and lane observations go, and so at once do the map lanes
+those went into; the segments stay as tombstones (status ``deleted``, nothing of the
+recording left). The map lanes are then rebuilt from everyone else's traversals by
+``map.refuse_area``, one task per overlapping area that is left."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from mapping_service.db_models import (
     Calibration,
     LaneObservation,
     Segment,
+    SegmentFrame,
     TraversalLineRow,
     utcnow,
 )
@@ -59,6 +60,9 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(ids)))
     session.execute(delete(Calibration).where(Calibration.segment_id.in_(ids)))
     keys = {k for s in segs for k in (s.video_key, s.gps_key)}
+    drawn = select(SegmentFrame.blob_key).where(SegmentFrame.segment_id.in_(ids))
+    keys |= set(session.scalars(drawn))
+    session.execute(delete(SegmentFrame).where(SegmentFrame.segment_id.in_(ids)))
     for s in segs:
         s.status, s.updated_at = Status.DELETED, utcnow()
         s.error = "deleted with its contributor's data"

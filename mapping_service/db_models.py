@@ -114,6 +114,20 @@ class Calibration(Base):
     created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
 
 
+class SegmentFrame(Base):
+    """A frame of a segment with its detected lanes drawn on it (a JPEG in the blob store),
+    for the contributor to see what the detector saw; shown to them and to operators only."""
+
+    __tablename__ = "segment_frames"
+    __table_args__ = (UniqueConstraint("segment_id", "frame_index", name="uq_segment_frame"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), index=True)
+    frame_index: Mapped[int] = mapped_column(Integer)
+    t_s: Mapped[float] = mapped_column(Float)
+    lanes: Mapped[int] = mapped_column(Integer)  # lanes drawn
+    blob_key: Mapped[str] = mapped_column(String(100))
+
+
 class LaneObservation(Base):
     """One lane seen in one frame of one segment, in WGS84 with ellipsoidal height."""
 

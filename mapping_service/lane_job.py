@@ -20,6 +20,7 @@ from mapping_service import segment_repository as repo
 from mapping_service.database import unit_of_work
 from mapping_service.db_models import LaneObservation
 from mapping_service.detect_command import CameraFileError, camera_from_json
+from mapping_service.frame_previews import draw_lanes, pick_frames, store_frame
 from mapping_service.segment_service import FINAL, Status
 from mapping_service.settings import PIPELINE_VERSION
 from mapping_service.stages import SegmentFailedError, start_stage
@@ -97,18 +98,35 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         raise SegmentFailedError(
             f"the trajectory cannot be placed on the GPS track: {err}"
         ) from None
-    rows, detected = [], range(0, len(chain), step)
+    rows, detected, found = [], range(0, len(chain), step), []
     for c in detected:
         lanes = ctx.detector().detect(frames[c], K, camera.T_cam_from_ego)
-        for j, lane in enumerate(ln for ln in lanes if len(ln.points) >= 2):
+        found.append([ln for ln in lanes if len(ln.points) >= 2])
+        for j, lane in enumerate(found[-1]):
             rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
         ctx.progress(segment_id, chain[c] + 1, n_frames)
+    drawn = []
+    for i in pick_frames([len(f) for f in found]):
+        c = detected[i]
+        img = draw_lanes(frames[c], found[i], K, camera.T_cam_from_ego)
+        drawn.append(
+            store_frame(ctx.store, segment_id, int(chain[c]), chain[c] / fps, img, len(found[i]))
+        )
     with unit_of_work(ctx.sessions) as s:
         seg = repo.get(s, segment_id, lock=True)
-        if seg is None or seg.status in FINAL:  # deleted while it was being detected
-            return "missing" if seg is None else seg.status
-        repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows, driven_path(world))
-        repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
+        ended = "missing" if seg is None else seg.status if seg.status in FINAL else None
+        if ended is not None:  # deleted while it was being detected
+            stale = [f.blob_key for f in drawn]
+        else:
+            repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows, driven_path(world))
+            stale = repo.replace_frames(s, segment_id, drawn)
+            repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
+    with unit_of_work(ctx.sessions) as s:  # the frames nothing holds any more
+        for key in set(stale):
+            if not repo.blob_in_use(s, key):
+                ctx.store.delete(key)
+    if ended is not None:
+        return ended
     log.info("%d lane observations in %d detected frames", len(rows), len(detected))
     ctx.dispatcher.send(MAP_TASK, segment_id)
     return Status.DETECTING

@@ -84,3 +84,15 @@ def all_lanes_in_bbox(session: Session, box: BBox, candidates: bool = False) -> 
         if len(rows) < PAGE:
             return out
         after = rows[-1].id
+
+
+def published_extent(session: Session) -> tuple[BBox | None, int]:
+    """The box round every published lane, and how many there are."""
+    row = session.execute(
+        text(
+            "SELECT count(*), min(min_lon), min(min_lat), max(max_lon), max(max_lat) "
+            "FROM map_lanes WHERE published"
+        )
+    ).one()
+    n = int(row[0])
+    return (BBox(*map(float, row[1:])) if n else None), n

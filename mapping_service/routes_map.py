@@ -12,7 +12,7 @@ from fastapi.responses import Response
 from mapping_service.api_auth import require_contributor
 from mapping_service.api_errors import ApiError
 from mapping_service.app import state
-from mapping_service.map_repository import lanes_in_bbox
+from mapping_service.map_repository import lanes_in_bbox, published_extent
 from mapping_service.map_service import (
     GeoJSONResponse,
     collection_json,
@@ -20,7 +20,7 @@ from mapping_service.map_service import (
     parse_cursor,
 )
 from mapping_service.map_tiles import TileOutOfRangeError, lanes_tile
-from mapping_service.schemas import FeatureCollection, error_responses
+from mapping_service.schemas import FeatureCollection, MapExtent, error_responses
 
 router = APIRouter(tags=["map"])
 DEFAULT_LIMIT = 100
@@ -67,6 +67,24 @@ async def map_lanes(
         links.append({"rel": "next", "href": href, "type": "application/geo+json"})
     body = collection_json([r.geojson for r in rows], links)
     return GeoJSONResponse(body.encode())
+
+
+@router.get(
+    "/map/extent", response_model=MapExtent, responses=error_responses(401, 403, 429),
+    summary="the box round every published lane (where a map view starts)",
+)  # fmt: skip
+async def map_extent(request: Request):
+    st = state(request)
+
+    def extent():
+        with st.sessions() as session:
+            if st.settings.map_requires_key:
+                require_contributor(request, session, "read")
+            return published_extent(session)
+
+    box, n = await run_in_threadpool(extent)
+    bbox = None if box is None else [box.min_lon, box.min_lat, box.max_lon, box.max_lat]
+    return MapExtent(bbox=bbox, lanes=n)
 
 
 @router.get(

@@ -117,7 +117,7 @@ async def upload_segment(
     return JSONResponse(body.model_dump(), status_code=202, headers={"Location": body.status_url})
 
 
-def _own_segment(request: Request, session: Session, segment_id: str):
+def own_segment(request: Request, session: Session, segment_id: str):
     contributor = require_contributor(request, session)
     seg = repo.get(session, segment_id)
     mine = seg is not None and seg.contributor_id == contributor.id
@@ -128,7 +128,7 @@ def _own_segment(request: Request, session: Session, segment_id: str):
 
 @router.get("/segments/{segment_id}", response_model=SegmentStatus, responses=ERRORS)
 def segment_status(segment_id: str, request: Request, session: SessionDep):
-    seg = _own_segment(request, session, segment_id)
+    seg = own_segment(request, session, segment_id)
     return SegmentStatus(
         id=seg.id, status=seg.status, progress=Progress(done=seg.stage_done, total=seg.stage_total),
         device_id=seg.device_id, recorded_at=seg.recorded_at, frames=seg.frames, fps=seg.fps,
@@ -140,7 +140,7 @@ def segment_status(segment_id: str, request: Request, session: SessionDep):
 
 @router.get("/segments/{segment_id}/intrinsics", response_model=Intrinsics, responses=ERRORS)
 def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
-    seg = _own_segment(request, session, segment_id)
+    seg = own_segment(request, session, segment_id)
     cal = repo.calibration(session, segment_id)
     if cal is None:
         why = f": {seg.error}" if seg.error else ""
@@ -164,7 +164,7 @@ def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
     summary="the segment's lane observations in WGS84 (GeoJSON)",
 )  # fmt: skip
 def segment_lanes(segment_id: str, request: Request, session: SessionDep):
-    _own_segment(request, session, segment_id)
+    own_segment(request, session, segment_id)
     features = []
     for o in repo.observations(session, segment_id):
         props = (
@@ -180,7 +180,7 @@ def segment_lanes(segment_id: str, request: Request, session: SessionDep):
 
 def _raw(segment_id: str, part: str, request: Request, session: Session) -> FileResponse:
     """Raw uploads go to the contributor who sent them and to ``admin`` keys only."""
-    seg = _own_segment(request, session, segment_id)
+    seg = own_segment(request, session, segment_id)
     st = state(request)
     key = seg.video_key if part == "video" else seg.gps_key
     if seg.status == "deleted" or not st.store.exists(key):

@@ -119,3 +119,65 @@ class NewKey(BaseModel):
     name: str
     scopes: list[str]
     key: str = Field(description="shown this once; only its hash is kept")
+
+
+class SegmentSummary(BaseModel):
+    id: str
+    status: str = Field(examples=["detecting"])
+    progress: Progress
+    device_id: str | None
+    recorded_at: datetime | None
+    duration_s: float
+    error: str | None
+    created_at: datetime
+    updated_at: datetime
+
+
+class SegmentList(BaseModel):
+    segments: list[SegmentSummary]
+    total: int = Field(examples=[37], description="all of the key's segments")
+
+
+class PairPoint(BaseModel):
+    rz: float = Field(description="the pair's turn about the camera's vertical, rad")
+    f_hat: float | None = Field(description="the pair's focal length estimate, px (none when "
+                                "the pair drove straight)")  # fmt: skip
+    used: bool = Field(description="counted in the focal fit (|r_z| >= r_z_min)")
+
+
+class BandPoint(BaseModel):
+    rz: float
+    lower: float
+    upper: float
+
+
+class CalibrationPicture(BaseModel):
+    """The calibration picture of the Depth3DLane paper, in the video's pixels."""
+
+    segment_id: str
+    verdict: str
+    camera_source: str
+    fx: float | None
+    width: int
+    r_z_min: float
+    rz_span: float = Field(description="the |r_z| range worth plotting, rad")
+    frames_used: int
+    frames_total: int
+    camera_height_m: float | None
+    pitch_deg: float | None
+    pairs: list[PairPoint]
+    band: list[BandPoint] = Field(description="the fitted focal length's tolerance band, "
+                                  "f ± 2f²/(W²|r_z|), sampled")  # fmt: skip
+
+
+class SegmentFrameInfo(BaseModel):
+    frame_index: int
+    t_s: float
+    lanes: int = Field(description="lanes drawn on it")
+    url: str
+
+
+class MapExtent(BaseModel):
+    bbox: list[float] | None = Field(description="[min lon, min lat, max lon, max lat] of the "
+                                     "published lanes; null when there are none")  # fmt: skip
+    lanes: int

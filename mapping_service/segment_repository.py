@@ -12,6 +12,7 @@ from mapping_service.db_models import (
     Calibration,
     LaneObservation,
     Segment,
+    SegmentFrame,
     TraversalLineRow,
     utcnow,
 )
@@ -45,7 +46,26 @@ def blob_in_use(session: Session, key: str) -> bool:
         .select_from(Segment)
         .where(or_(Segment.video_key == key, Segment.gps_key == key))
     )
-    return bool(n)
+    frames = session.scalar(
+        select(func.count()).select_from(SegmentFrame).where(SegmentFrame.blob_key == key)
+    )
+    return bool(n or frames)
+
+
+def of_contributor(
+    session: Session, contributor_id: int, limit: int, offset: int = 0
+) -> tuple[list[Segment], int]:
+    """A page of the contributor's segments, newest first, and how many they have."""
+    mine = Segment.contributor_id == contributor_id
+    total = session.scalar(select(func.count()).select_from(Segment).where(mine)) or 0
+    page = session.scalars(
+        select(Segment)
+        .where(mine)
+        .order_by(Segment.created_at.desc(), Segment.id)
+        .limit(limit)
+        .offset(offset)
+    )
+    return list(page), total
 
 
 def set_status(
@@ -143,5 +163,26 @@ def observations(session: Session, segment_id: str) -> list[LaneObservation]:
             select(LaneObservation)
             .where(LaneObservation.segment_id == segment_id)
             .order_by(LaneObservation.frame_index, LaneObservation.lane_index)
+        )
+    )
+
+
+def replace_frames(session: Session, segment_id: str, rows: list[SegmentFrame]) -> list[str]:
+    """The segment's drawn frames become ``rows``; returns the blob keys of the old ones
+    (to delete after the commit, those that nothing else holds)."""
+    old = list(
+        session.scalars(select(SegmentFrame.blob_key).where(SegmentFrame.segment_id == segment_id))
+    )
+    session.execute(delete(SegmentFrame).where(SegmentFrame.segment_id == segment_id))
+    session.add_all(rows)
+    return old
+
+
+def frames(session: Session, segment_id: str) -> list[SegmentFrame]:
+    return list(
+        session.scalars(
+            select(SegmentFrame)
+            .where(SegmentFrame.segment_id == segment_id)
+            .order_by(SegmentFrame.frame_index)
         )
     )

@@ -1,0 +1,190 @@
+// The segments view, for a key holder: their segments with status and progress, polled while
+// shown; one segment's calibration picture, camera, drawn frames and track.
+import { ApiError, el, fillList, fixed, getImageUrl, getJson, saveKey, savedKey, when } from "./api.js";
+import { drawCalibration } from "./calibration_chart.js";
+import { plainStyle } from "./map_view.js";
+
+const POLL_MS = 2000;
+const FINAL = new Set(["mapped", "failed", "insufficient_rotation", "deleted"]);
+const CALIBRATED = new Set(["calibrated", "detecting", "mapped", "insufficient_rotation"]);
+
+export const state = { segments: [], polls: 0, detail: null, calibrationPairs: null, frames: 0, track: 0 };
+
+const $ = (id) => document.getElementById(id);
+let timer = null;
+let shownId = null; // the segment whose detail is open, null for the list
+let loaded = {}; // what the open detail has loaded: calibration, frames
+let trackMap = null;
+
+function progressText(p) {
+  return p.total ? `${p.done} / ${p.total} frames` : "";
+}
+
+function progressBar(p) {
+  const bar = el("progress", null, { max: p.total || 1 });
+  bar.value = p.total ? p.done : 0;
+  return bar;
+}
+
+function showMessage(text) {
+  $("segments-status").textContent = text;
+}
+
+function schedule(fn) {
+  clearTimeout(timer);
+  timer = setTimeout(fn, POLL_MS);
+}
+
+async function pollList() {
+  if (shownId !== null) return;
+  try {
+    const body = await getJson("/segments?limit=200");
+    state.segments = body.segments;
+    state.polls += 1;
+    const rows = body.segments.map((s) => {
+      const tr = el("tr", null, { "data-id": s.id });
+      const status = el("span", s.status.replace("_", " "), { class: `badge ${s.status}` });
+      const cells = [el("td", s.id.slice(0, 8)), el("td", s.device_id ?? "—"),
+        el("td", when(s.recorded_at) ?? "—", { class: "wide" }), el("td"), el("td"),
+        el("td", when(s.updated_at), { class: "wide" })];
+      cells[3].append(status);
+      cells[4].append(progressBar(s.progress));
+      tr.append(...cells);
+      tr.addEventListener("click", () => { location.hash = `#/segments/${s.id}`; });
+      return tr;
+    });
+    $("segment-rows").replaceChildren(...rows);
+    $("segment-list").hidden = false;
+    showMessage(`${body.total} segments` + (body.total > body.segments.length ? `, the newest ${body.segments.length} shown` : ""));
+  } catch (err) {
+    failed(err);
+    return;
+  }
+  schedule(pollList);
+}
+
+function failed(err) {
+  $("segment-list").hidden = true;
+  $("segment-detail").hidden = true;
+  showMessage(err instanceof ApiError && err.status === 401 ? `${err.message}. Enter your key above.` : err.message);
+}
+
+async function pollDetail(id) {
+  if (shownId !== id) return;
+  let seg;
+  try {
+    seg = await getJson(`/segments/${id}`);
+  } catch (err) {
+    failed(err);
+    return;
+  }
+  state.detail = seg;
+  $("detail-title").textContent = `Segment ${seg.id.slice(0, 8)}` + (seg.device_id ? ` · ${seg.device_id}` : "");
+  const badge = $("detail-status");
+  badge.textContent = seg.status.replace("_", " ");
+  badge.className = `badge ${seg.status}`;
+  $("detail-progress").max = seg.progress.total || 1;
+  $("detail-progress").value = seg.progress.total ? seg.progress.done : 0;
+  $("detail-progress-text").textContent = progressText(seg.progress);
+  $("detail-error").hidden = !seg.error;
+  $("detail-error").textContent = seg.error ?? "";
+  if (CALIBRATED.has(seg.status) && !loaded.calibration) loaded.calibration = loadCalibration(id);
+  if (seg.status === "mapped" && !loaded.frames) loaded.frames = loadFrames(id);
+  if (!FINAL.has(seg.status)) schedule(() => pollDetail(id));
+}
+
+async function loadCalibration(id) {
+  try {
+    const pic = await getJson(`/segments/${id}/calibration`);
+    state.calibrationPairs = drawCalibration($("calibration-chart"), pic);
+    fillList($("camera-props"), [
+      ["focal length", fixed(pic.fx, 1, " px")],
+      ["verdict", pic.verdict + (pic.camera_source === "device" ? " (the device's camera)" : "")],
+      ["pairs used", `${pic.frames_used} of ${pic.frames_total}`],
+      ["camera height", fixed(pic.camera_height_m, 2, " m")],
+      ["pitch", fixed(pic.pitch_deg, 2, "°")],
+    ]);
+  } catch (err) {
+    $("calibration-chart").textContent = err.message;
+  }
+}
+
+async function loadFrames(id) {
+  const list = await getJson(`/segments/${id}/frames`).catch((err) => err);
+  if (list instanceof Error) {
+    $("frames").textContent = list.message;
+  } else {
+    const figures = await Promise.all(list.map(async (f) => {
+      const img = el("img", null, { alt: `frame ${f.frame_index} with ${f.lanes} lanes` });
+      img.src = await getImageUrl(f.url);
+      const fig = el("figure");
+      fig.append(img, el("figcaption", `frame ${f.frame_index} · ${f.t_s.toFixed(1)} s · ${f.lanes} lanes`));
+      return fig;
+    }));
+    $("frames").replaceChildren(...figures);
+    state.frames = figures.length;
+  }
+  const track = await getJson(`/segments/${id}/track`).catch(() => null);
+  if (track && track.features.length) showTrack(track);
+}
+
+function showTrack(track) {
+  const coords = track.features[0].geometry.coordinates;
+  const bounds = coords.reduce((b, c) => b.extend([c[0], c[1]]), new maplibregl.LngLatBounds(coords[0], coords[0]));
+  trackMap?.remove();
+  trackMap = new maplibregl.Map({
+    container: "track-map", attributionControl: false,
+    style: plainStyle({ track: { type: "geojson", data: track } }, [{
+      id: "track", type: "line", source: "track",
+      paint: { "line-color": "#e63946", "line-width": 3 },
+    }]),
+    bounds, fitBoundsOptions: { padding: 30, maxZoom: 19 },
+  });
+  trackMap.addControl(new maplibregl.ScaleControl({ unit: "metric" }), "bottom-left");
+  state.track = coords.length;
+}
+
+export function showSegments(id) {
+  clearTimeout(timer);
+  shownId = id;
+  loaded = {};
+  state.calibrationPairs = null;
+  state.frames = 0;
+  state.track = 0;
+  $("key").value = savedKey();
+  if (!savedKey()) {
+    $("segment-list").hidden = true;
+    $("segment-detail").hidden = true;
+    showMessage("Enter your API key to see your segments.");
+    return;
+  }
+  showMessage("");
+  $("segment-list").hidden = id !== null;
+  $("segment-detail").hidden = id === null;
+  if (id === null) {
+    pollList();
+  } else {
+    for (const node of ["calibration-chart", "camera-props", "frames"]) $(node).replaceChildren();
+    trackMap?.remove();
+    trackMap = null;
+    pollDetail(id);
+  }
+}
+
+export function stopSegments() {
+  clearTimeout(timer);
+  shownId = undefined;
+}
+
+export function setupKeyForm(onChange) {
+  $("key-form").addEventListener("submit", (e) => {
+    e.preventDefault();
+    saveKey($("key").value.trim());
+    onChange();
+  });
+  $("key-forget").addEventListener("click", () => {
+    saveKey("");
+    $("key").value = "";
+    onChange();
+  });
+}

@@ -13,15 +13,15 @@ export const CATEGORIES = {
 
 // Lines drawn white or yellow on the road are drawn grey-blue or amber on the pale map.
 const CATEGORY_COLOURS = [
-  [[1, 3], "#4d6a8c", "white dashed"],
+  [[1, 3], "#5b8fc7", "white dashed"],
   [[2, 4, 5, 6], "#1d3557", "white solid"],
   [[7, 9, 11, 12], "#f0a202", "yellow dashed"],
   [[8, 10], "#c2410c", "yellow solid"],
-  [[20, 21], "#6b7280", "kerb"],
+  [[20, 21], "#8d6e63", "kerb"],
 ];
 const OTHER_COLOUR = "#9b5de5";
 
-const CONFIDENCE_STOPS = [[0, "#d7263d"], [0.5, "#f0a202"], [1, "#1b998b"]];
+const CONFIDENCE_STOPS = [[0, "#d7263d"], [0.5, "#e9c46a"], [1, "#1b998b"]];
 
 export function categoryName(c) {
   return CATEGORIES[c] ?? `category ${c}`;

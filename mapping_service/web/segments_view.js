@@ -48,14 +48,14 @@ async function pollList() {
         el("td", when(s.recorded_at) ?? "—", { class: "wide" }), el("td"), el("td"),
         el("td", when(s.updated_at), { class: "wide" })];
       cells[3].append(status);
-      cells[4].append(progressBar(s.progress));
+      cells[4].append(progressBar(s.progress), el("span", ` ${progressText(s.progress)}`, { class: "muted wide" }));
       tr.append(...cells);
       tr.addEventListener("click", () => { location.hash = `#/segments/${s.id}`; });
       return tr;
     });
     $("segment-rows").replaceChildren(...rows);
     $("segment-list").hidden = false;
-    showMessage(`${body.total} segments` + (body.total > body.segments.length ? `, the newest ${body.segments.length} shown` : ""));
+    showMessage(`${body.total} segment${body.total === 1 ? "" : "s"}` + (body.total > body.segments.length ? `, the newest ${body.segments.length} shown` : ""));
   } catch (err) {
     failed(err);
     return;
@@ -64,6 +64,7 @@ async function pollList() {
 }
 
 function failed(err) {
+  if (err instanceof ApiError && err.status === 401) $("key-form").classList.remove("signed-in");
   $("segment-list").hidden = true;
   $("segment-detail").hidden = true;
   showMessage(err instanceof ApiError && err.status === 401 ? `${err.message}. Enter your key above.` : err.message);
@@ -152,6 +153,8 @@ export function showSegments(id) {
   state.frames = 0;
   state.track = 0;
   $("key").value = savedKey();
+  $("key-form").classList.toggle("signed-in", Boolean(savedKey()));
+  $("key-shown").textContent = savedKey() ? `${savedKey().slice(0, 15)}…` : "";
   if (!savedKey()) {
     $("segment-list").hidden = true;
     $("segment-detail").hidden = true;

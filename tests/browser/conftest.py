@@ -1,0 +1,109 @@
+"""The web page in a real browser: Debian's Chromium (``/usr/bin/chromium``, or
+``LANEMAP_CHROMIUM``) driven by Playwright, headless, WebGL on SwiftShader, against the
+service run as separate processes (API and workers as docker-compose starts them) with a
+segment uploaded over HTTP and taken through the real stages onto the map."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass
+
+import pytest
+
+from mapping_service.http_client import LaneMapClient
+from tests.service.live import LiveEnvironment, start_api
+
+#: WebGL with no GPU: Chromium's software renderer, which it asks to be enabled by name.
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu-sandbox"]
+DESKTOP = {"width": 1280, "height": 800}
+PHONE = {"width": 390, "height": 844}
+
+
+def chromium_path() -> str:
+    path = os.environ.get("LANEMAP_CHROMIUM") or shutil.which("chromium")
+    if not path:
+        raise RuntimeError(
+            "the browser tests need Chromium: apt-get install chromium (or set LANEMAP_CHROMIUM)"
+        )
+    return path
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@dataclass
+class MappedService:
+    url: str
+    key: str
+    client: LaneMapClient
+    segment_id: str
+    env: LiveEnvironment
+
+
+@pytest.fixture(scope="session")
+def mapped(tmp_path_factory, corner):
+    """A live service with one segment mapped; one traversal publishes its lanes here."""
+    env = LiveEnvironment(
+        tmp_path_factory.mktemp("web"),
+        LANEMAP_PUBLISH_MIN_TRAVERSALS="1",
+        LANEMAP_PUBLISH_MIN_DEVICES="1",
+    )
+    try:
+        env.run("migrate")
+        client = start_api(env)
+        env.start("calibration-worker", "worker", "--queues", "calibration")
+        env.start("lane-worker", "worker", "--queues", "lanes,map")
+        started = json.loads((corner / "gps_truth.json").read_text())["recorded_at"]
+        r = client.upload(
+            corner / "video.mp4", corner / "gps.gpx", device_id="web-cam", recorded_at=started
+        )
+        assert r.status_code == 202, r.text
+        seg_id = r.json()["id"]
+        final = client.wait(seg_id, timeout_s=600)
+        assert final["status"] == "mapped", (final, env.log("lane-worker"))
+        key = client.http.headers["authorization"].partition(" ")[2]
+        yield MappedService(str(client.http.base_url).rstrip("/"), key, client, seg_id, env)
+        client.close()
+    finally:
+        env.close()
+
+
+@pytest.fixture
+def page(browser, mapped):
+    """A fresh browser context (nothing stored) at desktop size; its console errors, and any
+    request it makes to another origin, fail the test."""
+    context = browser.new_context(viewport=DESKTOP)
+    pg = context.new_page()
+    errors: list[str] = []
+    elsewhere: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    own = (mapped.url + "/", "blob:", "data:")
+    pg.on("request", lambda r: None if r.url.startswith(own) else elsewhere.append(r.url))
+    pg.errors = errors
+    yield pg
+    context.close()
+    assert not errors, errors
+    assert not elsewhere, f"the page loaded from elsewhere: {elsewhere}"
+
+
+def wait_until(page, expression: str, timeout_s: float = 30.0) -> None:
+    """Polls ``expression`` in the page until it is true. (Playwright's ``wait_for_function``
+    evaluates a string inside the page, which the page's Content-Security-Policy forbids;
+    ``evaluate`` goes through the debugging protocol.)"""
+    import time
+
+    end = time.monotonic() + timeout_s
+    while not page.evaluate(expression):
+        if time.monotonic() > end:
+            raise TimeoutError(f"timed out after {timeout_s} s waiting for {expression}")
+        time.sleep(0.1)

@@ -1,0 +1,45 @@
+"""The web page as the API serves it: at /ui/ (and / sends you there), with every script and
+style it names served from the project itself, under a Content-Security-Policy that allows
+nothing from elsewhere. (The page's behaviour is tested in Chromium: tests/browser.)"""
+
+from __future__ import annotations
+
+import re
+
+from mapping_service.routes_web import WEB_DIR
+
+
+def test_the_root_sends_you_to_the_page(service):
+    for path in ("/", "/ui"):
+        r = service.client.get(path, follow_redirects=False)
+        assert r.status_code == 307 and r.headers["location"] == "/ui/"
+
+
+def test_the_page_and_everything_it_names_come_from_this_server(service):
+    r = service.client.get("/ui/")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    csp = r.headers["content-security-policy"]
+    assert "default-src 'self'" in csp and "script-src 'self'" in csp
+    assert r.headers["x-content-type-options"] == "nosniff"
+    named = re.findall(r'(?:src|href)="([^"#]+)"', r.text)
+    assert "vendor/maplibre-gl-csp.js" in named and "main.js" in named
+    for ref in named:
+        if ref.startswith("data:"):
+            continue
+        assert not re.match(r"[a-z]+://", ref), ref
+        assert service.client.get(f"/ui/{ref}").status_code == 200, ref
+
+
+def test_the_pages_own_files_name_no_other_server():
+    """Its scripts import only one another; the only URL in them is SVG's namespace."""
+    for path in WEB_DIR.glob("*.*"):
+        text = path.read_text()
+        urls = set(re.findall(r"[a-z]+://[^\s\"'`)]+", text)) - {"http://www.w3.org/2000/svg"}
+        assert not urls, (path.name, urls)
+        for module in re.findall(r'from "([^"]+)"', text):
+            assert module.startswith("./") and (WEB_DIR / module[2:]).is_file(), module
+
+
+def test_a_missing_page_file_is_a_plain_404(service):
+    assert service.client.get("/ui/no-such-file.js").status_code == 404
+    assert service.client.get("/ui/../pyproject.toml").status_code == 404

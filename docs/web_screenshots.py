@@ -5,6 +5,7 @@ and at phone size. Run: python docs/web_screenshots.py  (needs Debian's chromium
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -42,7 +43,11 @@ def upload_street(client: LaneMapClient, tmp: Path) -> str:
     )  # fmt: skip
     ids = []
     for i, folder in enumerate(simulate(req)):
-        r = client.upload(folder / "video.mp4", folder / "gps.csv", device_id=f"cam-{i % 2}")
+        started = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
+        r = client.upload(
+            folder / "video.mp4", folder / "gps.csv", device_id=f"cam-{i % 2}",
+            recorded_at=started,
+        )  # fmt: skip
         r.raise_for_status()
         ids.append(r.json()["id"])
     for seg_id in ids:

@@ -90,6 +90,8 @@ def run_demo(args: argparse.Namespace) -> int:
                 f"  frame {p['frame_index']:4d}  category {p['category']:2d}  score "
                 f"{p['confidence']:.2f}  starts at {start[1]:.6f}, {start[0]:.6f}"
             )
+        if args.url is not None:  # an embedded service stops with the demo
+            print(f"see it in the web page: {url}/ui/#/segments/{seg_id} (with the key)")
         return 0
     finally:
         client.close()

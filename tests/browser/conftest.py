@@ -51,9 +51,12 @@ class MappedService:
 
 @pytest.fixture(scope="session")
 def mapped(tmp_path_factory, corner):
-    """A live service with one segment mapped; one traversal publishes its lanes here."""
+    """A live service with one segment mapped; one traversal publishes its lanes here. It
+    lives through the session, so its workers listen on a Redis database index of their own
+    (the other live tests use 13)."""
     env = LiveEnvironment(
         tmp_path_factory.mktemp("web"),
+        broker_db=12,
         LANEMAP_PUBLISH_MIN_TRAVERSALS="1",
         LANEMAP_PUBLISH_MIN_DEVICES="1",
     )

@@ -28,7 +28,7 @@ class LiveEnvironment:
     """Environment variables for a fresh database, broker and data folder; ``close`` drops
     the database and stops every process still running."""
 
-    def __init__(self, tmp: Path, **extra: str):
+    def __init__(self, tmp: Path, broker_db: int = 13, **extra: str):
         admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
         self.admin_url = admin_url
         if "LANEMAP_DATABASE_URL" in extra:  # a database of the test's own (it cleans up)
@@ -38,8 +38,8 @@ class LiveEnvironment:
         else:
             db_url = f"sqlite:///{tmp / 'live.sqlite'}"
         broker = os.environ.get("LANEMAP_TEST_BROKER_URL")
-        if broker:  # a database index of its own, emptied first
-            broker = broker.rpartition("/")[0] + "/13"
+        if broker:  # a database index of its own (``broker_db``), emptied first
+            broker = broker.rpartition("/")[0] + f"/{broker_db}"
             import redis
 
             redis.Redis.from_url(broker).flushdb()

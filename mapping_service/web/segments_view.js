@@ -15,6 +15,7 @@ let timer = null;
 let shownId = null; // the segment whose detail is open, null for the list
 let loaded = {}; // what the open detail has loaded: calibration, frames
 let trackMap = null;
+let imageUrls = []; // the open detail's frames, in memory until it closes
 
 function progressText(p) {
   return p.total ? `${p.done} / ${p.total} frames` : "";
@@ -97,6 +98,7 @@ async function pollDetail(id) {
 async function loadCalibration(id) {
   try {
     const pic = await getJson(`/segments/${id}/calibration`);
+    if (shownId !== id) return; // another view opened meanwhile
     state.calibrationPairs = drawCalibration($("calibration-chart"), pic);
     fillList($("camera-props"), [
       ["focal length", fixed(pic.fx, 1, " px")],
@@ -117,16 +119,22 @@ async function loadFrames(id) {
   } else {
     const figures = await Promise.all(list.map(async (f) => {
       const img = el("img", null, { alt: `frame ${f.frame_index} with ${f.lanes} lanes` });
-      img.src = await getImageUrl(f.url);
+      try {
+        img.src = await getImageUrl(f.url);
+      } catch (err) {
+        return el("p", `frame ${f.frame_index}: ${err.message}`, { class: "error" });
+      }
+      imageUrls.push(img.src);
       const fig = el("figure");
       fig.append(img, el("figcaption", `frame ${f.frame_index} · ${f.t_s.toFixed(1)} s · ${f.lanes} lanes`));
       return fig;
     }));
+    if (shownId !== id) return;
     $("frames").replaceChildren(...figures);
     state.frames = figures.length;
   }
   const track = await getJson(`/segments/${id}/track`).catch(() => null);
-  if (track && track.features.length) showTrack(track);
+  if (shownId === id && track && track.features.length) showTrack(track);
 }
 
 function showTrack(track) {
@@ -149,6 +157,8 @@ export function showSegments(id) {
   clearTimeout(timer);
   shownId = id;
   loaded = {};
+  imageUrls.forEach((u) => URL.revokeObjectURL(u));
+  imageUrls = [];
   state.calibrationPairs = null;
   state.frames = 0;
   state.track = 0;

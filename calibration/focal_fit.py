@@ -99,6 +99,12 @@ def band_coefficient(rz: np.ndarray, width: int) -> np.ndarray:
     return 2.0 / (width**2 * np.abs(np.asarray(rz, dtype=float)))
 
 
+def turn_threshold(rz_min: float, span_s: np.ndarray | float) -> np.ndarray:
+    """The |r_z| a pair spanning ``span_s`` seconds must reach to be used: ``r_z_min`` per
+    0.1 s (so that every frame rate selects the same stretch of road)."""
+    return np.maximum(rz_min * np.asarray(span_s, dtype=float) / REFERENCE_SPAN_S, 1e-9)
+
+
 def objective(f: np.ndarray, f_hat: np.ndarray, rz: np.ndarray, width: int) -> np.ndarray:
     """L(f) for every value in ``f`` (vectorised over f)."""
     f = np.atleast_1d(np.asarray(f, dtype=float))
@@ -137,7 +143,7 @@ def fit_focal(
     rz = np.asarray(obs.rz, dtype=float)
     good = np.isfinite(f_hat) & np.isfinite(rz) & (f_hat > 0)
     max_rz = float(np.abs(rz[good]).max()) if good.any() else 0.0
-    threshold = np.maximum(rz_min * obs.spans / REFERENCE_SPAN_S, 1e-9)
+    threshold = turn_threshold(rz_min, obs.spans)
     used = good & (np.abs(np.nan_to_num(rz)) >= threshold)
     total = len(obs.f_hat)
     if not used.any():

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from calibration.focal_fit import band_coefficient
+from calibration.focal_fit import band_coefficient, turn_threshold
 from mapping_service.camera_calibration import CalibrationDiagnostics
 from mapping_service.schemas import BandPoint, CalibrationPicture, PairPoint
 
@@ -26,6 +26,7 @@ def pairs_json(diag: CalibrationDiagnostics, fit_width: int) -> dict:
     """What the picture needs of a fit, stored in the calibration's JSON as ``pairs``."""
     return {
         "fit_width": fit_width,
+        "span_s": diag.span_s,
         "rz": [_number(r, 6) for r in diag.rz.tolist()],
         "f_hat": [_number(f, 2) for f in diag.f_hat.tolist()],
         "used": [bool(u) for u in diag.used.tolist()],
@@ -33,8 +34,9 @@ def pairs_json(diag: CalibrationDiagnostics, fit_width: int) -> dict:
 
 
 def picture(segment_id: str, result: dict) -> CalibrationPicture:
-    """The picture of a stored calibration (``Calibration.result``); a calibration borrowed
-    from the device, or one made before pairs were kept, has no pairs of its own to show."""
+    """The picture of a stored calibration (``Calibration.result``): this segment's pairs
+    (also where the camera was borrowed from another segment of the device, whose focal
+    length is then the one drawn); a calibration made before pairs were kept has none."""
     pairs = result.get("pairs") or {"fit_width": result["width"], "rz": [], "f_hat": [], "used": []}
     scale = result["width"] / pairs["fit_width"]  # fit pixels to video pixels
     points = [
@@ -42,17 +44,14 @@ def picture(segment_id: str, result: dict) -> CalibrationPicture:
         for r, f, u in zip(pairs["rz"], pairs["f_hat"], pairs["used"])
         if r is not None
     ]
-    band = []
+    threshold = float(turn_threshold(result["rz_min"], pairs.get("span_s", 0.1)))
     fx = result.get("fx")
-    span = max([abs(p.rz) for p in points if p.f_hat is not None] + [2 * result["rz_min"]]) * 1.1
+    span = max([abs(p.rz) for p in points if p.f_hat is not None] + [2 * threshold]) * 1.1
+    band = []
     if fx is not None:
         # The band the fit used: c(r, W_fit) f_fit^2 in fit pixels, f_fit = fx / scale.
-        for r in np.concatenate(
-            [
-                -np.geomspace(span, span / 40, BAND_SAMPLES),
-                np.geomspace(span / 40, span, BAND_SAMPLES),
-            ]
-        ):
+        for r in np.concatenate([-np.geomspace(span, span / 40, BAND_SAMPLES),
+                                 np.geomspace(span / 40, span, BAND_SAMPLES)]):  # fmt: skip
             half = float(band_coefficient(r, pairs["fit_width"]) * (fx / scale) ** 2 * scale)
             band.append(
                 BandPoint(
@@ -65,10 +64,13 @@ def picture(segment_id: str, result: dict) -> CalibrationPicture:
         camera_source=result.get("camera_source", "segment"),
         fx=fx,
         width=result["width"],
+        fit_width=pairs["fit_width"],
         r_z_min=result["rz_min"],
+        r_z_threshold=round(threshold, 6),
         rz_span=round(span, 6),
-        frames_used=result["frames_used"],
-        frames_total=result["frames_total"],
+        # Of the pairs drawn: for a borrowed camera, this segment's (none used), not the fit's.
+        frames_used=sum(p.used for p in points) if points else result["frames_used"],
+        frames_total=len(pairs["rz"]) if points else result["frames_total"],
         camera_height_m=result.get("camera_height_m"),
         pitch_deg=result.get("pitch_deg"),
         pairs=points,

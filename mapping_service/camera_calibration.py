@@ -39,6 +39,7 @@ class CalibrationDiagnostics:
     gps_scale: float | None  # GPS distance / predicted translation (1 = metric already)
     head_principal_point: tuple[float, float]  # px, the intrinsics head's median
     road_from_flow: bool  # the road plane came from the road's flow (else from the depth net)
+    span_s: float  # s between the frames of each pair
 
 
 def road_points(depth: np.ndarray, camera: PinholeCamera) -> np.ndarray:
@@ -148,5 +149,7 @@ def calibrate_frames(
         straight = travel[np.abs(rz) < STRAIGHT_RZ]
     centre = np.array([principal_point])
     cal = calibrate_segment(obs, h, centre, planes, straight, rz_min=rz_min, fit=fit)
-    diag = CalibrationDiagnostics(rz, net_rz, f_hat, f_head, fit.used, scale, head_pp, from_flow)
+    diag = CalibrationDiagnostics(
+        rz, net_rz, f_hat, f_head, fit.used, scale, head_pp, from_flow, span_s=k / fps
+    )
     return cal, diag

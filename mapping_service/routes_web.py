@@ -15,7 +15,7 @@ WEB_DIR = Path(__file__).with_name("web")
 #: Nothing from another origin; MapLibre's worker from this server, its images as blobs.
 CSP = (
     "default-src 'self'; script-src 'self'; worker-src 'self' blob:; img-src 'self' blob: data:; "
-    "style-src 'self' 'unsafe-inline'; connect-src 'self'; object-src 'none'; base-uri 'none'; "
+    "style-src 'self'; connect-src 'self'; object-src 'none'; base-uri 'none'; "
     "frame-ancestors 'none'; form-action 'self'"
 )
 PAGE_HEADERS = {

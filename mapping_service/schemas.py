@@ -159,15 +159,19 @@ class CalibrationPicture(BaseModel):
     camera_source: str
     fx: float | None
     width: int
+    fit_width: int = Field(description="the width (px) of the frames the fit ran on")
     r_z_min: float
+    r_z_threshold: float = Field(description="the |r_z| a pair needed to be used: r_z_min "
+                                 "per 0.1 s between its frames")  # fmt: skip
     rz_span: float = Field(description="the |r_z| range worth plotting, rad")
     frames_used: int
     frames_total: int
     camera_height_m: float | None
     pitch_deg: float | None
     pairs: list[PairPoint]
-    band: list[BandPoint] = Field(description="the fitted focal length's tolerance band, "
-                                  "f ± 2f²/(W²|r_z|), sampled")  # fmt: skip
+    band: list[BandPoint] = Field(description="the tolerance band the fit used round the "
+                                  "focal length, 2f²/(W²|r_z|) at the fit's size (f, W in "
+                                  "fit_width pixels), in the video's pixels, sampled")  # fmt: skip
 
 
 class SegmentFrameInfo(BaseModel):

@@ -1,6 +1,6 @@
 // The calibration picture of the Depth3DLane paper as SVG: each frame pair's turn r̂_z
-// against its focal length f̂ (green: used by the fit, grey: turned less than r_z_min), the
-// fitted focal length and its tolerance band, and the ±r_z_min thresholds.
+// against its focal length f̂ (green: used by the fit, grey: turned too little), the fitted
+// focal length and the tolerance band the fit used, and the turn a pair needed to be used.
 
 const NS = "http://www.w3.org/2000/svg";
 const W = 640, H = 400, M = { left: 58, right: 14, top: 30, bottom: 42 };
@@ -22,6 +22,7 @@ export function drawCalibration(container, pic) {
   let lo = fs.length ? percentile(fs, 0.02) : 0.3 * pic.width;
   let hi = fs.length ? percentile(fs, 0.98) : 2 * pic.width;
   if (pic.fx !== null) [lo, hi] = [Math.min(lo, 0.7 * pic.fx), Math.max(hi, 1.3 * pic.fx)];
+  for (const p of shown.filter((q) => q.used)) [lo, hi] = [Math.min(lo, p.f_hat), Math.max(hi, p.f_hat)];
   const pad = 0.05 * (hi - lo) + 1;
   [lo, hi] = [lo - pad, hi + pad];
   const span = pic.rz_span;
@@ -40,7 +41,7 @@ export function drawCalibration(container, pic) {
     root.append(svg("polygon", { points: [...upper, ...lower].join(" "), class: "band",
       fill: "#1b998b", "fill-opacity": 0.15, stroke: "#1b998b", "stroke-opacity": 0.5 }));
   }
-  for (const r of [-pic.r_z_min, pic.r_z_min]) {
+  for (const r of [-pic.r_z_threshold, pic.r_z_threshold]) {
     root.append(svg("line", { x1: x(r), x2: x(r), y1: M.top, y2: H - M.bottom,
       stroke: "#d7263d", "stroke-dasharray": "4 3" }));
   }
@@ -64,10 +65,11 @@ export function drawCalibration(container, pic) {
     root.append(svg("text", { x: x(r), y: H - M.bottom + 14, "text-anchor": "middle", "font-size": 11 }, r.toFixed(3)));
   }
   root.append(svg("text", { x: (W + M.left) / 2, y: H - 8, "text-anchor": "middle", "font-size": 12 },
-    `r̂_z of each pair (rad); dashed: ±r_z_min = ${pic.r_z_min}`));
+    `r̂_z of each pair (rad); dashed: the turn a pair needs, ±${pic.r_z_threshold}`));
   root.append(svg("text", { x: 14, y: (H - M.bottom + M.top) / 2, "font-size": 12, "text-anchor": "middle",
     transform: `rotate(-90 14 ${(H - M.bottom + M.top) / 2})` }, "f̂ (px)"));
-  const title = pic.fx !== null ? `f = ${pic.fx.toFixed(1)} px` : "no focal length";
+  let title = pic.fx !== null ? `f = ${pic.fx.toFixed(1)} px` : "no focal length";
+  if (pic.camera_source === "device") title += " (the device's, from another segment)";
   root.append(svg("text", { x: M.left, y: 20, "font-size": 13, "font-weight": 600 },
     `${title} · ${pic.verdict} · pairs used ${pic.frames_used} of ${pic.frames_total}`));
   root.dataset.pairsDrawn = String(drawn);

@@ -8,7 +8,11 @@ const MAX_PAGES = 10; // 10 000 lanes at most in view
 const PAGE = 1000;
 const CLICK_SLOP_PX = 6;
 
-export const state = { lanes: 0, bbox: null, loads: 0, truncated: false, error: null, selected: null };
+// What the view shows (read by the browser tests): lanes fetched for ``bbox`` (``loads``
+// counts the fetches), and ``idle`` once MapLibre has drawn everything it was given.
+export const state = {
+  lanes: 0, bbox: null, loads: 0, truncated: false, error: null, selected: null, idle: false,
+};
 
 export function plainStyle(sources = {}, layers = []) {
   return {
@@ -49,11 +53,18 @@ export function createMapView() {
   map.addControl(new maplibregl.ScaleControl({ unit: "metric", maxWidth: 120 }), "bottom-left");
 
   let controller = null;
+  let asked = null; // the box last fetched (or being fetched)
   async function load() {
+    if (!map.isStyleLoaded()) {
+      map.once("load", load);
+      return;
+    }
+    const bbox = boxOf(map);
+    if (asked === bbox.join(",")) return; // the same view again
+    asked = bbox.join(",");
     controller?.abort();
     controller = new AbortController();
     const signal = controller.signal;
-    const bbox = boxOf(map);
     const features = [];
     let url = `/map/lanes?bbox=${bbox.map((x) => x.toFixed(6)).join(",")}&limit=${PAGE}`;
     try {
@@ -64,10 +75,12 @@ export function createMapView() {
       }
     } catch (err) {
       if (err.name === "AbortError") return;
+      asked = null; // tried again on the next move
       state.error = err.message;
       status.textContent = err.status === 400 ? `Zoom in to see lanes (${err.message}).` : err.message;
       return;
     }
+    state.idle = false;
     map.getSource("lanes").setData({ type: "FeatureCollection", features });
     Object.assign(state, { lanes: features.length, bbox, truncated: Boolean(url), error: null });
     state.loads += 1;
@@ -82,7 +95,9 @@ export function createMapView() {
 
   const colourBy = document.getElementById("colour-by");
   const legend = document.getElementById("legend");
+  map.on("idle", () => { state.idle = true; });
   colourBy.addEventListener("change", () => {
+    state.idle = false;
     map.setPaintProperty("lanes", "line-color", lineColour(colourBy.value));
     fillLegend(legend, colourBy.value);
   });
@@ -138,8 +153,7 @@ export function createMapView() {
     } catch (err) {
       status.textContent = err.message;
     }
-    if (map.loaded()) load();
-    else map.once("load", load);
+    load(); // (the fitted view's moveend asks for the same box, which is not fetched twice)
   }
   start();
   return map;

@@ -5,10 +5,13 @@ import { drawCalibration } from "./calibration_chart.js";
 import { plainStyle } from "./map_view.js";
 
 const POLL_MS = 2000;
+const RETRY_MS = 5000; // after an answer that may be temporary (the server away, a 5xx)
 const FINAL = new Set(["mapped", "failed", "insufficient_rotation", "deleted"]);
 const CALIBRATED = new Set(["calibrated", "detecting", "mapped", "insufficient_rotation"]);
 
-export const state = { segments: [], polls: 0, detail: null, calibrationPairs: null, frames: 0, track: 0 };
+export const state = {
+  segments: [], polls: 0, detail: null, calibrationPairs: null, frames: 0, track: 0, trackDrawn: false,
+};
 
 const $ = (id) => document.getElementById(id);
 let timer = null;
@@ -31,36 +34,45 @@ function showMessage(text) {
   $("segments-status").textContent = text;
 }
 
-function schedule(fn) {
+function schedule(fn, ms = POLL_MS) {
   clearTimeout(timer);
-  timer = setTimeout(fn, POLL_MS);
+  timer = setTimeout(fn, ms);
+}
+
+// A 401, 403 or 404 stays until the user acts; anything else is tried again.
+function temporary(err) {
+  return !(err instanceof ApiError && [401, 403, 404].includes(err.status));
 }
 
 async function pollList() {
   if (shownId !== null) return;
+  let body;
   try {
-    const body = await getJson("/segments?limit=200");
-    state.segments = body.segments;
-    state.polls += 1;
-    const rows = body.segments.map((s) => {
-      const tr = el("tr", null, { "data-id": s.id });
-      const status = el("span", s.status.replace("_", " "), { class: `badge ${s.status}` });
-      const cells = [el("td", s.id.slice(0, 8)), el("td", s.device_id ?? "—"),
-        el("td", when(s.recorded_at) ?? "—", { class: "wide" }), el("td"), el("td"),
-        el("td", when(s.updated_at), { class: "wide" })];
-      cells[3].append(status);
-      cells[4].append(progressBar(s.progress), el("span", ` ${progressText(s.progress)}`, { class: "muted wide" }));
-      tr.append(...cells);
-      tr.addEventListener("click", () => { location.hash = `#/segments/${s.id}`; });
-      return tr;
-    });
-    $("segment-rows").replaceChildren(...rows);
-    $("segment-list").hidden = false;
-    showMessage(`${body.total} segment${body.total === 1 ? "" : "s"}` + (body.total > body.segments.length ? `, the newest ${body.segments.length} shown` : ""));
+    body = await getJson("/segments?limit=200");
   } catch (err) {
+    if (shownId !== null) return;
     failed(err);
+    if (temporary(err)) schedule(pollList, RETRY_MS);
     return;
   }
+  if (shownId !== null || !savedKey()) return; // another view, or the key forgotten, meanwhile
+  state.segments = body.segments;
+  state.polls += 1;
+  const rows = body.segments.map((s) => {
+    const tr = el("tr", null, { "data-id": s.id });
+    const status = el("span", s.status.replace("_", " "), { class: `badge ${s.status}` });
+    const cells = [el("td", s.id.slice(0, 8)), el("td", s.device_id ?? "—"),
+      el("td", when(s.recorded_at) ?? "—", { class: "wide" }), el("td"), el("td"),
+      el("td", when(s.updated_at), { class: "wide" })];
+    cells[3].append(status);
+    cells[4].append(progressBar(s.progress), el("span", ` ${progressText(s.progress)}`, { class: "muted wide" }));
+    tr.append(...cells);
+    tr.addEventListener("click", () => { location.hash = `#/segments/${s.id}`; });
+    return tr;
+  });
+  $("segment-rows").replaceChildren(...rows);
+  $("segment-list").hidden = false;
+  showMessage(`${body.total} segment${body.total === 1 ? "" : "s"}` + (body.total > body.segments.length ? `, the newest ${body.segments.length} shown` : ""));
   schedule(pollList);
 }
 
@@ -77,9 +89,17 @@ async function pollDetail(id) {
   try {
     seg = await getJson(`/segments/${id}`);
   } catch (err) {
-    failed(err);
+    if (shownId !== id) return;
+    if (temporary(err)) {
+      showMessage(`${err.message}; trying again`);
+      schedule(() => pollDetail(id), RETRY_MS);
+    } else {
+      failed(err);
+    }
     return;
   }
+  if (shownId !== id) return; // another view opened meanwhile
+  showMessage("");
   state.detail = seg;
   $("detail-title").textContent = `Segment ${seg.id.slice(0, 8)}` + (seg.device_id ? ` · ${seg.device_id}` : "");
   const badge = $("detail-status");
@@ -91,7 +111,7 @@ async function pollDetail(id) {
   $("detail-error").hidden = !seg.error;
   $("detail-error").textContent = seg.error ?? "";
   if (CALIBRATED.has(seg.status) && !loaded.calibration) loaded.calibration = loadCalibration(id);
-  if (seg.status === "mapped" && !loaded.frames) loaded.frames = loadFrames(id);
+  if (FINAL.has(seg.status) && !loaded.frames) loaded.frames = loadFrames(id);
   if (!FINAL.has(seg.status)) schedule(() => pollDetail(id));
 }
 
@@ -131,10 +151,13 @@ async function loadFrames(id) {
     }));
     if (shownId !== id) return;
     $("frames").replaceChildren(...figures);
+    if (!figures.length) $("frames").textContent = "No frames were drawn for this segment.";
     state.frames = figures.length;
   }
   const track = await getJson(`/segments/${id}/track`).catch(() => null);
-  if (shownId === id && track && track.features.length) showTrack(track);
+  const line = track?.features[0]?.geometry.coordinates ?? [];
+  if (shownId === id && line.length >= 2) showTrack(track);
+  else if (shownId === id) $("track-map").textContent = "No track yet.";
 }
 
 function showTrack(track) {
@@ -150,6 +173,7 @@ function showTrack(track) {
     bounds, fitBoundsOptions: { padding: 30, maxZoom: 19 },
   });
   trackMap.addControl(new maplibregl.ScaleControl({ unit: "metric" }), "bottom-left");
+  trackMap.on("idle", () => { state.trackDrawn = true; });
   state.track = coords.length;
 }
 
@@ -162,6 +186,7 @@ export function showSegments(id) {
   state.calibrationPairs = null;
   state.frames = 0;
   state.track = 0;
+  state.trackDrawn = false;
   $("key").value = savedKey();
   $("key-form").classList.toggle("signed-in", Boolean(savedKey()));
   $("key-shown").textContent = savedKey() ? `${savedKey().slice(0, 15)}…` : "";
@@ -177,9 +202,9 @@ export function showSegments(id) {
   if (id === null) {
     pollList();
   } else {
-    for (const node of ["calibration-chart", "camera-props", "frames"]) $(node).replaceChildren();
     trackMap?.remove();
     trackMap = null;
+    for (const node of ["calibration-chart", "camera-props", "frames", "track-map"]) $(node).replaceChildren();
     pollDetail(id);
   }
 }

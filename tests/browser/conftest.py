@@ -80,23 +80,41 @@ def mapped(tmp_path_factory, corner):
         env.close()
 
 
+class WatchedPage:
+    """A fresh browser context (nothing stored) and its page; ``check()`` fails on a console
+    error or on a request the page made to another origin."""
+
+    def __init__(self, browser, mapped: MappedService, **context_options):
+        self.context = browser.new_context(**context_options)
+        self.page = self.context.new_page()
+        self.errors: list[str] = []
+        self.elsewhere: list[str] = []
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        own = (mapped.url + "/", "blob:", "data:")
+        self.page.on(
+            "request", lambda r: None if r.url.startswith(own) else self.elsewhere.append(r.url)
+        )
+        self.page.errors = self.errors
+
+    def check(self) -> None:
+        self.context.close()
+        assert not self.errors, self.errors
+        assert not self.elsewhere, f"the page loaded from elsewhere: {self.elsewhere}"
+
+
 @pytest.fixture
 def page(browser, mapped):
-    """A fresh browser context (nothing stored) at desktop size; its console errors, and any
-    request it makes to another origin, fail the test."""
-    context = browser.new_context(viewport=DESKTOP)
-    pg = context.new_page()
-    errors: list[str] = []
-    elsewhere: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-    own = (mapped.url + "/", "blob:", "data:")
-    pg.on("request", lambda r: None if r.url.startswith(own) else elsewhere.append(r.url))
-    pg.errors = errors
-    yield pg
-    context.close()
-    assert not errors, errors
-    assert not elsewhere, f"the page loaded from elsewhere: {elsewhere}"
+    watched = WatchedPage(browser, mapped, viewport=DESKTOP)
+    yield watched.page
+    watched.check()
+
+
+@pytest.fixture
+def phone_page(browser, mapped):
+    watched = WatchedPage(browser, mapped, viewport=PHONE, is_mobile=True, has_touch=True)
+    yield watched.page
+    watched.check()
 
 
 def wait_until(page, expression: str, timeout_s: float = 30.0) -> None:

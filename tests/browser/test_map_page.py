@@ -23,7 +23,7 @@ def published(mapped) -> list[dict]:
 def open_map(page, mapped):
     page.goto(f"{mapped.url}/ui/")
     wait_until(page, "window.lanemap.mapState.loads >= 1 && window.lanemap.map.loaded()")
-    wait_until(page, "window.lanemap.map.areTilesLoaded()")
+    wait_until(page, "window.lanemap.mapState.idle")
 
 
 def rendered_ids(page) -> list[int]:
@@ -52,8 +52,9 @@ def test_the_query_follows_the_view(page, mapped):
     lane = published(mapped)[0]
     lon, lat = lane["geometry"]["coordinates"][0][:2]
     zoom = page.evaluate("window.lanemap.map.getZoom()") + 3
+    loads = page.evaluate("window.lanemap.mapState.loads")
     page.evaluate(f"window.lanemap.map.jumpTo({{center: [{lon}, {lat}], zoom: {zoom}}})")
-    wait_until(page, "window.lanemap.mapState.loads >= 2")
+    wait_until(page, f"window.lanemap.mapState.loads > {loads}")
     zoomed = page.evaluate("window.lanemap.mapState")
     west, south, east, north = zoomed["bbox"]
     assert west < lon < east and south < lat < north
@@ -65,8 +66,7 @@ def test_lanes_can_be_coloured_by_confidence(page, mapped):
     open_map(page, mapped)
     before = canvas_pixels(page)
     page.select_option("#colour-by", "confidence")
-    page.wait_for_timeout(300)
-    wait_until(page, "window.lanemap.map.loaded()")
+    wait_until(page, "window.lanemap.mapState.idle")  # drawn in the new colours
     after = canvas_pixels(page)
     # The same lines, in other colours: the category palette is (nearly) gone.
     background = colour_share(before, ["#f4f3ef"], 6)
@@ -89,10 +89,11 @@ def test_clicking_a_lane_shows_its_properties(page, mapped):
     open_map(page, mapped)
     lanes = published(mapped)
     lane = max(lanes, key=lambda f: len(f["geometry"]["coordinates"]))
+    loads = page.evaluate("window.lanemap.mapState.loads")
     page.evaluate(
         "window.lanemap.map.fitBounds(" + str(bounds(lane)) + ", {padding: 200, animate: false})"
     )
-    wait_until(page, "window.lanemap.mapState.loads >= 2")
+    wait_until(page, f"window.lanemap.mapState.loads > {loads} && window.lanemap.mapState.idle")
     click_lane(page, lane)
     page.wait_for_selector("#lane-info:not([hidden])")
     selected = page.evaluate("window.lanemap.mapState.selected")
@@ -111,9 +112,8 @@ def bounds(lane: dict) -> list[list[float]]:
     return [c.min(0).tolist(), c.max(0).tolist()]
 
 
-def test_the_map_works_on_a_phone_sized_screen(browser, mapped):
-    context = browser.new_context(viewport=PHONE, is_mobile=True, has_touch=True)
-    page = context.new_page()
+def test_the_map_works_on_a_phone_sized_screen(phone_page, mapped):
+    page = phone_page
     open_map(page, mapped)
     assert page.evaluate("window.lanemap.mapState.lanes") == len(published(mapped))
     assert page.evaluate("document.documentElement.scrollWidth") <= PHONE["width"]
@@ -122,4 +122,3 @@ def test_the_map_works_on_a_phone_sized_screen(browser, mapped):
     tools = page.locator(".map-tools").bounding_box()
     assert tools["x"] >= 0 and tools["x"] + tools["width"] <= PHONE["width"]
     assert colour_share(canvas_pixels(page), LANE_COLOURS) > 0.001
-    context.close()

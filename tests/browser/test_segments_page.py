@@ -94,14 +94,12 @@ def test_a_segment_shows_its_calibration_plot_camera_frames_and_track(page, mapp
     assert all(w > 0 for w in widths)
     track = page.locator("#track-map")
     track.scroll_into_view_if_needed()
-    wait_until(page, "document.querySelector('#track-map canvas') !== null")
-    page.wait_for_timeout(500)
+    wait_until(page, "window.lanemap.segmentsState.trackDrawn")
     assert colour_share(canvas_pixels(page, "#track-map canvas"), [TRACK_RED]) > 0.002
 
 
-def test_a_segment_on_a_phone_sized_screen(browser, mapped):
-    context = browser.new_context(viewport=PHONE, is_mobile=True, has_touch=True)
-    page = context.new_page()
+def test_a_segment_on_a_phone_sized_screen(phone_page, mapped):
+    page = phone_page
     open_detail(page, mapped)
     assert page.evaluate("document.documentElement.scrollWidth") <= PHONE["width"]
     chart = page.locator("#calibration-chart svg").bounding_box()
@@ -110,4 +108,3 @@ def test_a_segment_on_a_phone_sized_screen(browser, mapped):
         chart["width"] > 0.8 * PHONE["width"] - 60 and chart["x"] + chart["width"] <= PHONE["width"]
     )
     assert track["y"] > chart["y"] + chart["height"]  # the cards stack
-    context.close()

@@ -40,11 +40,14 @@ def test_the_calibration_picture_is_the_fit_in_the_videos_pixels(service, calibr
     assert pic["fx"] == cam["fx"] and pic["width"] == cam["width"]
     assert pic["frames_used"] == cam["frames_used"] == sum(p["used"] for p in pic["pairs"])
     assert len(pic["pairs"]) == cam["frames_total"]
-    assert all(abs(p["rz"]) >= pic["r_z_min"] for p in pic["pairs"] if p["used"])
+    assert pic["r_z_threshold"] >= pic["r_z_min"] > 0  # per 0.1 s; this video is 10 fps
+    assert all(abs(p["rz"]) >= pic["r_z_threshold"] for p in pic["pairs"] if p["used"])
+    assert pic["fit_width"] <= pic["width"]
     # The band is the one the fit used: at the fit's size, c(r, W_fit) f_fit^2, scaled back.
     with service.sessions() as s:
         stored = repo.calibration(s, seg_id).result["pairs"]
-    scale = cam["width"] / stored["fit_width"]
+    scale = cam["width"] / pic["fit_width"]
+    assert stored["fit_width"] == pic["fit_width"]
     for b in pic["band"][:: len(pic["band"]) // 5]:
         half = band_coefficient(b["rz"], stored["fit_width"]) * (cam["fx"] / scale) ** 2 * scale
         assert np.isclose(b["upper"] - cam["fx"], half, atol=0.02)

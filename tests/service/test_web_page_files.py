@@ -42,4 +42,12 @@ def test_the_pages_own_files_name_no_other_server():
 
 def test_a_missing_page_file_is_a_plain_404(service):
     assert service.client.get("/ui/no-such-file.js").status_code == 404
-    assert service.client.get("/ui/../pyproject.toml").status_code == 404
+    # Sent as written (httpx would resolve a plain ".."), so the static files see them;
+    # mapping_service/routes_web.py is one folder above the page's.
+    for path in (
+        "/ui/%2e%2e/routes_web.py",
+        "/ui/..%2froutes_web.py",
+        "/ui/%2e%2e%2froutes_web.py",
+    ):
+        r = service.client.get(path)
+        assert r.status_code == 404 and "PageFiles" not in r.text, path

@@ -2,6 +2,7 @@
 // shown; one segment's calibration picture, camera, drawn frames and track.
 import { ApiError, el, fillList, fixed, getImageUrl, getJson, saveKey, savedKey, when } from "./api.js";
 import { drawCalibration } from "./calibration_chart.js";
+import { lineColour } from "./lane_style.js";
 import { plainStyle } from "./map_view.js";
 
 const POLL_MS = 2000;
@@ -11,6 +12,7 @@ const CALIBRATED = new Set(["calibrated", "detecting", "mapped", "insufficient_r
 
 export const state = {
   segments: [], polls: 0, detail: null, calibrationPairs: null, frames: 0, track: 0, trackDrawn: false,
+  trackLanes: 0,
 };
 
 const $ = (id) => document.getElementById(id);
@@ -175,6 +177,22 @@ function showTrack(track) {
   trackMap.addControl(new maplibregl.ScaleControl({ unit: "metric" }), "bottom-left");
   trackMap.on("idle", () => { state.trackDrawn = true; });
   state.track = coords.length;
+  // The lane map round the track, under it.
+  const box = [bounds.getWest(), bounds.getSouth(), bounds.getEast(), bounds.getNorth()];
+  const shown = trackMap;
+  getJson(`/map/lanes?bbox=${box.map((x) => x.toFixed(6)).join(",")}&limit=1000`)
+    .then((lanes) => {
+      if (shown !== trackMap) return;
+      const add = () => {
+        trackMap.addSource("lanes", { type: "geojson", data: lanes });
+        trackMap.addLayer({ id: "lanes", type: "line", source: "lanes",
+          paint: { "line-color": lineColour("category"), "line-width": 1.5 } }, "track");
+        state.trackLanes = lanes.features.length;
+      };
+      if (trackMap.isStyleLoaded()) add();
+      else trackMap.once("load", add);
+    })
+    .catch(() => {}); // the track alone is still worth showing
 }
 
 export function showSegments(id) {
@@ -187,6 +205,7 @@ export function showSegments(id) {
   state.frames = 0;
   state.track = 0;
   state.trackDrawn = false;
+  state.trackLanes = 0;
   $("key").value = savedKey();
   $("key-form").classList.toggle("signed-in", Boolean(savedKey()));
   $("key-shown").textContent = savedKey() ? `${savedKey().slice(0, 15)}…` : "";

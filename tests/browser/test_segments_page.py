@@ -1,6 +1,7 @@
 """The segments view in Chromium, for a key holder: the key asked for and kept, the list with
 status and progress (followed live while a new upload goes through the workers), and one
-segment's calibration plot, camera, drawn frames and track, at desktop and phone size."""
+segment's calibration plot, camera, drawn frames and track over the lane map, at desktop
+and phone size."""
 
 from __future__ import annotations
 
@@ -95,6 +96,8 @@ def test_a_segment_shows_its_calibration_plot_camera_frames_and_track(page, mapp
     track = page.locator("#track-map")
     track.scroll_into_view_if_needed()
     wait_until(page, "window.lanemap.segmentsState.trackDrawn")
+    # Over the lane map round it: the segment's own published lanes are there.
+    wait_until(page, "window.lanemap.segmentsState.trackLanes > 0")
     assert colour_share(canvas_pixels(page, "#track-map canvas"), [TRACK_RED]) > 0.002
 
 

@@ -54,7 +54,11 @@ def _serve(args: argparse.Namespace) -> int:
     from mapping_service.celery_app import QUEUES
     from mapping_service.worker_runner import serve_embedded
 
-    print(f"LaneMap on http://{args.host}:{args.port} (data in {settings.data_dir})", flush=True)
+    print(
+        f"LaneMap on http://{args.host}:{args.port}/ (the web page; the API's docs at /docs; "
+        f"data in {settings.data_dir})",
+        flush=True,
+    )
     serve_embedded(app, args.host, args.port, list(QUEUES), _period(settings))
     return 0
 

@@ -62,6 +62,21 @@ def test_the_query_follows_the_view(page, mapped):
     assert 1 <= zoomed["lanes"] <= len(published(mapped))
 
 
+def test_a_view_too_large_to_query_says_zoom_in(page, mapped):
+    open_map(page, mapped)
+    shown = page.evaluate("window.lanemap.mapState.lanes")
+    page.evaluate("window.lanemap.map.jumpTo({zoom: 5})")  # some 20 degrees wide
+    wait_until(page, "document.getElementById('map-status').textContent.includes('Zoom in')")
+    assert "square degrees" in page.inner_text("#map-status")
+    # The lanes already drawn stay; zooming back in queries again.
+    assert page.evaluate("window.lanemap.mapState.lanes") == shown
+    loads = page.evaluate("window.lanemap.mapState.loads")
+    page.evaluate("window.lanemap.map.jumpTo({zoom: 18})")
+    wait_until(page, f"window.lanemap.mapState.loads > {loads}")
+    assert "lanes in view" in page.inner_text("#map-status")
+    page.errors.clear()  # the browser logs the 400 answer itself
+
+
 def test_lanes_can_be_coloured_by_confidence(page, mapped):
     open_map(page, mapped)
     before = canvas_pixels(page)

@@ -54,11 +54,14 @@ export function createMapView() {
 
   let controller = null;
   let asked = null; // the box last fetched (or being fetched)
+  let ready = false; // the style and its lanes source exist (isStyleLoaded() is also false
+  // while a source is re-tiled after a move, so it cannot tell)
+  map.once("load", () => {
+    ready = true;
+    load();
+  });
   async function load() {
-    if (!map.isStyleLoaded()) {
-      map.once("load", load);
-      return;
-    }
+    if (!ready) return; // the "load" event will
     const bbox = boxOf(map);
     if (asked === bbox.join(",")) return; // the same view again
     asked = bbox.join(",");
@@ -153,7 +156,7 @@ export function createMapView() {
     } catch (err) {
       status.textContent = err.message;
     }
-    load(); // (the fitted view's moveend asks for the same box, which is not fetched twice)
+    load(); // (once ready; the fitted view's moveend asks for the same box, fetched once)
   }
   start();
   return map;

@@ -177,20 +177,18 @@ function showTrack(track) {
   trackMap.addControl(new maplibregl.ScaleControl({ unit: "metric" }), "bottom-left");
   trackMap.on("idle", () => { state.trackDrawn = true; });
   state.track = coords.length;
-  // The lane map round the track, under it.
-  const box = [bounds.getWest(), bounds.getSouth(), bounds.getEast(), bounds.getNorth()];
+  // The lane map round the track, under it (once the map's style is in: its "load" event).
   const shown = trackMap;
-  getJson(`/map/lanes?bbox=${box.map((x) => x.toFixed(6)).join(",")}&limit=1000`)
-    .then((lanes) => {
+  const styled = new Promise((resolve) => shown.once("load", resolve));
+  const box = [bounds.getWest(), bounds.getSouth(), bounds.getEast(), bounds.getNorth()];
+  const lanes = getJson(`/map/lanes?bbox=${box.map((x) => x.toFixed(6)).join(",")}&limit=1000`);
+  Promise.all([lanes, styled])
+    .then(([found]) => {
       if (shown !== trackMap) return;
-      const add = () => {
-        trackMap.addSource("lanes", { type: "geojson", data: lanes });
-        trackMap.addLayer({ id: "lanes", type: "line", source: "lanes",
-          paint: { "line-color": lineColour("category"), "line-width": 1.5 } }, "track");
-        state.trackLanes = lanes.features.length;
-      };
-      if (trackMap.isStyleLoaded()) add();
-      else trackMap.once("load", add);
+      shown.addSource("lanes", { type: "geojson", data: found });
+      shown.addLayer({ id: "lanes", type: "line", source: "lanes",
+        paint: { "line-color": lineColour("category"), "line-width": 1.5 } }, "track");
+      state.trackLanes = found.features.length;
     })
     .catch(() => {}); // the track alone is still worth showing
 }

@@ -9,12 +9,11 @@ import json
 import os
 import shutil
 import socket
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+from mapping_service.demo import new_key, start_embedded
 from mapping_service.http_client import LaneMapClient
 from sim.recorder import SimulationRequest, simulate
 
@@ -27,11 +26,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def lanemap(*args: str, env: dict) -> str:
-    cmd = [sys.executable, "-m", "mapping_service.cli", *args]
-    return subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
 
 
 def upload_street(client: LaneMapClient, tmp: Path) -> str:
@@ -112,17 +106,15 @@ def shoot(url: str, key: str, seg_id: str) -> None:
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        port = free_port()
+        port, data = free_port(), str(Path(tmp) / "data")
+        # Published from two traversals (the default is three): the street is driven three times.
         env = {
             **os.environ,
-            "LANEMAP_DATA_DIR": str(Path(tmp) / "data"),
             "LANEMAP_PUBLISH_MIN_TRAVERSALS": "2",
             "LANEMAP_PUBLISH_MIN_DEVICES": "1",
         }
-        key = lanemap("keys", "create", "screenshots", env=env).strip().splitlines()[-1]
-        server = subprocess.Popen(
-            [sys.executable, "-m", "mapping_service.cli", "serve", "--port", str(port)], env=env
-        )
+        key = new_key(data, "screenshots", env)
+        server = start_embedded(port, data, env)
         url = f"http://127.0.0.1:{port}"
         client = LaneMapClient(url, key)
         try:

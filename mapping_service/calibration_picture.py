@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from calibration.focal_fit import band_coefficient, turn_threshold
+from geometry.frame_pairs import REFERENCE_SPAN_S
 from mapping_service.camera_calibration import CalibrationDiagnostics
 from mapping_service.schemas import BandPoint, CalibrationPicture, PairPoint
 
@@ -44,7 +45,7 @@ def picture(segment_id: str, result: dict) -> CalibrationPicture:
         for r, f, u in zip(pairs["rz"], pairs["f_hat"], pairs["used"])
         if r is not None
     ]
-    threshold = float(turn_threshold(result["rz_min"], pairs.get("span_s", 0.1)))
+    threshold = float(turn_threshold(result["rz_min"], pairs.get("span_s", REFERENCE_SPAN_S)))
     fx = result.get("fx")
     span = max([abs(p.rz) for p in points if p.f_hat is not None] + [2 * threshold]) * 1.1
     band = []

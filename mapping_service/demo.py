@@ -17,12 +17,22 @@ from mapping_service.http_client import FINAL, LaneMapClient
 DEMO_PRESET, DEMO_SEED = "urban", 960
 
 
-def _new_key(data_dir: str | None) -> str:
-    cmd = [sys.executable, "-m", "mapping_service.cli", "keys", "create", "demo"]
-    if data_dir:
-        cmd += ["--data-dir", data_dir]
-    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+def _lanemap(*args: str, data_dir: str | None) -> list[str]:
+    cmd = [sys.executable, "-m", "mapping_service.cli", *args]
+    return cmd + ["--data-dir", data_dir] if data_dir else cmd
+
+
+def new_key(data_dir: str | None, name: str = "demo", env: dict | None = None) -> str:
+    """A new API key of the embedded service keeping its files in ``data_dir``."""
+    cmd = _lanemap("keys", "create", name, data_dir=data_dir)
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
     return out.strip().splitlines()[-1]
+
+
+def start_embedded(port: int, data_dir: str | None, env: dict | None = None) -> subprocess.Popen:
+    """``lanemap serve`` (embedded: SQLite, in-process workers) on ``port``, output discarded."""
+    cmd = _lanemap("serve", "--port", str(port), data_dir=data_dir)
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
 
 
 def run_demo(args: argparse.Namespace) -> int:
@@ -33,12 +43,9 @@ def run_demo(args: argparse.Namespace) -> int:
     server = None
     url = args.url or f"http://127.0.0.1:{args.port}"
     if args.url is None:
-        cmd = [sys.executable, "-m", "mapping_service.cli", "serve", "--port", str(args.port)]
-        if args.data_dir:
-            cmd += ["--data-dir", args.data_dir]
         print(f"starting an embedded LaneMap on {url}", flush=True)
-        server = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    key = args.key or os.environ.get("LANEMAP_API_KEY") or _new_key(args.data_dir)
+        server = start_embedded(args.port, args.data_dir)
+    key = args.key or os.environ.get("LANEMAP_API_KEY") or new_key(args.data_dir)
     client = LaneMapClient(url, key)
     try:
         client.wait_ready(timeout_s=120)

@@ -14,6 +14,7 @@ FINAL = ("mapped", "failed", "insufficient_rotation", "deleted")
 
 class LaneMapClient:
     def __init__(self, url: str, key: str | None = None, timeout_s: float = 600.0):
+        self.url, self.key = url.rstrip("/"), key
         headers = {"Authorization": f"Bearer {key}"} if key else {}
         self.http = httpx.Client(base_url=url, headers=headers, timeout=timeout_s)
 

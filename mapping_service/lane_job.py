@@ -21,7 +21,7 @@ from mapping_service.database import unit_of_work
 from mapping_service.db_models import LaneObservation
 from mapping_service.detect_command import CameraFileError, camera_from_json
 from mapping_service.frame_previews import draw_lanes, pick_frames, store_frame
-from mapping_service.segment_service import FINAL, Status
+from mapping_service.segment_service import FINAL, Status, discard_blob
 from mapping_service.settings import PIPELINE_VERSION
 from mapping_service.stages import SegmentFailedError, start_stage
 from mapping_service.worker_context import WorkerContext
@@ -123,8 +123,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
             repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
     with unit_of_work(ctx.sessions) as s:  # the frames nothing holds any more
         for key in set(stale):
-            if not repo.blob_in_use(s, key):
-                ctx.store.delete(key)
+            discard_blob(s, ctx.store, key)
     if ended is not None:
         return ended
     log.info("%d lane observations in %d detected frames", len(rows), len(detected))

@@ -15,14 +15,12 @@ from mapping_service.api_errors import ApiError
 from mapping_service.app import SessionDep, state
 from mapping_service.calibration_picture import picture
 from mapping_service.map_service import GeoJSONResponse
-from mapping_service.routes_segments import ERRORS, own_segment
+from mapping_service.routes_segments import ERRORS, own_segment, status_of
 from mapping_service.schemas import (
     CalibrationPicture,
     FeatureCollection,
-    Progress,
     SegmentFrameInfo,
     SegmentList,
-    SegmentSummary,
 )
 
 router = APIRouter(tags=["segments"])
@@ -41,15 +39,7 @@ def my_segments(
 ):
     who = require_contributor(request, session)
     rows, total = repo.of_contributor(session, who.id, limit, offset)
-    return SegmentList(segments=[_summary(s) for s in rows], total=total)
-
-
-def _summary(s) -> SegmentSummary:
-    return SegmentSummary(
-        id=s.id, status=s.status, progress=Progress(done=s.stage_done, total=s.stage_total),
-        device_id=s.device_id, recorded_at=s.recorded_at, duration_s=s.frames / s.fps,
-        error=s.error, created_at=s.created_at, updated_at=s.updated_at,
-    )  # fmt: skip
+    return SegmentList(segments=[status_of(s) for s in rows], total=total)
 
 
 @router.get(
@@ -110,6 +100,7 @@ def segment_frames(segment_id: str, request: Request, session: SessionDep):
 def segment_frame(segment_id: str, frame_index: int, request: Request, session: SessionDep):
     seg = own_segment(request, session, segment_id)
     st = state(request)
+    # Picked from the segment's few rows, not queried: a path's integer may not fit the column.
     found = [f for f in repo.frames(session, seg.id) if f.frame_index == frame_index]
     if not found or not st.store.exists(found[0].blob_key):
         raise ApiError(404, f"no drawn frame {frame_index} of segment {seg.id}", "frame_index")

@@ -73,7 +73,7 @@ async def _counted(body, limits, key_id: str, every: int = 4 * 1024 * 1024):
 def _discard(st: ServiceState):
     def discard(blob):
         with st.sessions() as session:
-            discard_blob(session, st.store, blob)
+            discard_blob(session, st.store, blob.key)
 
     return discard
 
@@ -128,7 +128,11 @@ def own_segment(request: Request, session: Session, segment_id: str):
 
 @router.get("/segments/{segment_id}", response_model=SegmentStatus, responses=ERRORS)
 def segment_status(segment_id: str, request: Request, session: SessionDep):
-    seg = own_segment(request, session, segment_id)
+    return status_of(own_segment(request, session, segment_id))
+
+
+def status_of(seg) -> SegmentStatus:
+    """What ``GET /segments/{id}`` (and each entry of ``GET /segments``) says of a segment."""
     return SegmentStatus(
         id=seg.id, status=seg.status, progress=Progress(done=seg.stage_done, total=seg.stage_total),
         device_id=seg.device_id, recorded_at=seg.recorded_at, frames=seg.frames, fps=seg.fps,

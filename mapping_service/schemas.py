@@ -121,20 +121,8 @@ class NewKey(BaseModel):
     key: str = Field(description="shown this once; only its hash is kept")
 
 
-class SegmentSummary(BaseModel):
-    id: str
-    status: str = Field(examples=["detecting"])
-    progress: Progress
-    device_id: str | None
-    recorded_at: datetime | None
-    duration_s: float
-    error: str | None
-    created_at: datetime
-    updated_at: datetime
-
-
 class SegmentList(BaseModel):
-    segments: list[SegmentSummary]
+    segments: list[SegmentStatus]
     total: int = Field(examples=[37], description="all of the key's segments")
 
 

@@ -15,7 +15,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from mapping_service import segment_repository as repo
-from mapping_service.blob_store import BlobStore, StoredBlob
+from mapping_service.blob_store import BlobStore
 from mapping_service.db_models import Segment
 from mapping_service.settings import PIPELINE_VERSION
 from mapping_service.upload_checks import UploadRejectedError, VideoLimits, check_track, probe_video
@@ -46,10 +46,11 @@ class Accepted:
     duplicate: bool
 
 
-def discard_blob(session: Session, store: BlobStore, blob: StoredBlob) -> None:
-    """Removes a blob of a refused upload unless a segment already holds the same bytes."""
-    if not repo.blob_in_use(session, blob.key):
-        store.delete(blob.key)
+def discard_blob(session: Session, store: BlobStore, key: str) -> None:
+    """Removes a blob (of a refused upload, a replaced drawn frame) unless a segment holds
+    the same bytes."""
+    if not repo.blob_in_use(session, key):
+        store.delete(key)
 
 
 def _recorded_at(text: str | None) -> datetime | None:
@@ -79,7 +80,7 @@ def accept_upload(
     except (UploadRejectedError, IdempotencyConflictError):
         session.rollback()
         for blob in upload.blobs.values():
-            discard_blob(session, store, blob)
+            discard_blob(session, store, blob.key)
         raise
 
 

@@ -11,7 +11,7 @@ const CLICK_SLOP_PX = 6;
 // What the view shows (read by the browser tests): lanes fetched for ``bbox`` (``loads``
 // counts the fetches), and ``idle`` once MapLibre has drawn everything it was given.
 export const state = {
-  lanes: 0, bbox: null, loads: 0, truncated: false, error: null, selected: null, idle: false,
+  lanes: 0, bbox: null, loads: 0, error: null, selected: null, idle: false,
 };
 
 export function plainStyle(sources = {}, layers = []) {
@@ -85,7 +85,7 @@ export function createMapView() {
     }
     state.idle = false;
     map.getSource("lanes").setData({ type: "FeatureCollection", features });
-    Object.assign(state, { lanes: features.length, bbox, truncated: Boolean(url), error: null });
+    Object.assign(state, { lanes: features.length, bbox, error: null });
     state.loads += 1;
     status.textContent = `${features.length} lanes in view` + (url ? " (more: zoom in)" : "");
   }

@@ -10,9 +10,9 @@ const RETRY_MS = 5000; // after an answer that may be temporary (the server away
 const FINAL = new Set(["mapped", "failed", "insufficient_rotation", "deleted"]);
 const CALIBRATED = new Set(["calibrated", "detecting", "mapped", "insufficient_rotation"]);
 
+// What the open detail has drawn (read by the browser tests).
 export const state = {
-  segments: [], polls: 0, detail: null, calibrationPairs: null, frames: 0, track: 0, trackDrawn: false,
-  trackLanes: 0,
+  calibrationPairs: null, frames: 0, track: 0, trackDrawn: false, trackLanes: 0,
 };
 
 const $ = (id) => document.getElementById(id);
@@ -58,8 +58,6 @@ async function pollList() {
     return;
   }
   if (shownId !== null || !savedKey()) return; // another view, or the key forgotten, meanwhile
-  state.segments = body.segments;
-  state.polls += 1;
   const rows = body.segments.map((s) => {
     const tr = el("tr", null, { "data-id": s.id });
     const status = el("span", s.status.replace("_", " "), { class: `badge ${s.status}` });
@@ -102,7 +100,6 @@ async function pollDetail(id) {
   }
   if (shownId !== id) return; // another view opened meanwhile
   showMessage("");
-  state.detail = seg;
   $("detail-title").textContent = `Segment ${seg.id.slice(0, 8)}` + (seg.device_id ? ` · ${seg.device_id}` : "");
   const badge = $("detail-status");
   badge.textContent = seg.status.replace("_", " ");

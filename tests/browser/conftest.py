@@ -5,7 +5,6 @@ segment uploaded over HTTP and taken through the real stages onto the map."""
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 from dataclasses import dataclass
@@ -13,7 +12,7 @@ from dataclasses import dataclass
 import pytest
 
 from mapping_service.http_client import LaneMapClient
-from tests.service.live import LiveEnvironment, start_api
+from tests.service.live import LiveEnvironment, map_a_segment
 
 #: WebGL with no GPU: Chromium's software renderer, which it asks to be enabled by name.
 CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu-sandbox"]
@@ -61,20 +60,8 @@ def mapped(tmp_path_factory, corner):
         LANEMAP_PUBLISH_MIN_DEVICES="1",
     )
     try:
-        env.run("migrate")
-        client = start_api(env)
-        env.start("calibration-worker", "worker", "--queues", "calibration")
-        env.start("lane-worker", "worker", "--queues", "lanes,map")
-        started = json.loads((corner / "gps_truth.json").read_text())["recorded_at"]
-        r = client.upload(
-            corner / "video.mp4", corner / "gps.gpx", device_id="web-cam", recorded_at=started
-        )
-        assert r.status_code == 202, r.text
-        seg_id = r.json()["id"]
-        final = client.wait(seg_id, timeout_s=600)
-        assert final["status"] == "mapped", (final, env.log("lane-worker"))
-        key = client.http.headers["authorization"].partition(" ")[2]
-        yield MappedService(str(client.http.base_url).rstrip("/"), key, client, seg_id, env)
+        client, seg_id = map_a_segment(env, corner, "web-cam")
+        yield MappedService(client.url, client.key, client, seg_id, env)
         client.close()
     finally:
         env.close()

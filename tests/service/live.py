@@ -4,6 +4,7 @@ database when ``LANEMAP_TEST_DATABASE_URL`` is set, else a SQLite file)."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -101,6 +102,27 @@ def start_api(env: LiveEnvironment, name: str = "api"):
     client = LaneMapClient(f"http://127.0.0.1:{port}", api_key(env))
     client.wait_ready(timeout_s=60)
     return client
+
+
+def map_a_segment(env: LiveEnvironment, folder: Path, device_id: str):
+    """The service started as docker-compose starts it (migrated; the API, a calibration
+    worker and a lane worker) and the simulator segment in ``folder`` uploaded over HTTP with
+    its recording time and taken to ``mapped``; a client of the API and the segment's id."""
+    env.run("migrate")
+    client = start_api(env)
+    env.start("calibration-worker", "worker", "--queues", "calibration")
+    env.start("lane-worker", "worker", "--queues", "lanes,map")
+    started = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
+    r = client.upload(
+        folder / "video.mp4", folder / "gps.gpx", device_id=device_id, recorded_at=started
+    )
+    assert r.status_code == 202, r.text
+    seg_id = r.json()["id"]
+    final = client.wait(seg_id, timeout_s=600)
+    assert final["status"] == "mapped", (
+        final, env.log("calibration-worker"), env.log("lane-worker"),
+    )  # fmt: skip
+    return client, seg_id
 
 
 def wait_for(condition, timeout_s: float, what: str, every_s: float = 0.2):

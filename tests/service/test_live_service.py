@@ -5,35 +5,19 @@ whose work is finished after a restart with no observation duplicated."""
 
 from __future__ import annotations
 
-import json
 import signal
 
 from sqlalchemy import text
 
 from mapping_service.database import make_engine
 from tests.service.conftest import FAKE_DETECTOR
-from tests.service.live import LiveEnvironment, start_api, wait_for
+from tests.service.live import LiveEnvironment, map_a_segment, start_api, wait_for
 
 
 def test_end_to_end_with_the_real_networks(live, corner):
     # One traversal publishes nothing by default; here one is enough to find it on the map.
     env = live(LANEMAP_PUBLISH_MIN_TRAVERSALS="1", LANEMAP_PUBLISH_MIN_DEVICES="1")
-    env.run("migrate")
-    client = start_api(env)
-    env.start("calibration-worker", "worker", "--queues", "calibration")
-    env.start("lane-worker", "worker", "--queues", "lanes,map")
-    started = json.loads((corner / "gps_truth.json").read_text())["recorded_at"]
-    r = client.upload(
-        corner / "video.mp4", corner / "gps.gpx", device_id="e2e-cam", recorded_at=started
-    )
-    assert r.status_code == 202, r.text
-    seg_id = r.json()["id"]
-    final = client.wait(seg_id, timeout_s=600)
-    assert final["status"] == "mapped", (
-        final,
-        env.log("calibration-worker"),
-        env.log("lane-worker"),
-    )
+    client, seg_id = map_a_segment(env, corner, "e2e-cam")
     own = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     assert own, "the real detector found no lane in the whole segment"
     track = [line.split(",") for line in (corner / "gps.csv").read_text().splitlines()[1:]]

@@ -1,12 +1,12 @@
-"""Alembic's environment: the URL comes from the caller (``mapping_service.migrations``) or
+"""Alembic's environment: the URL comes from the caller (``mapping_service.core.migrations``) or
 from the service's settings; migrations run online, one transaction each."""
 
 from logging.config import fileConfig
 
 from alembic import context
-from mapping_service.database import make_engine
-from mapping_service.db_models import Base
-from mapping_service.settings import get_settings
+from mapping_service.core.database import make_engine
+from mapping_service.core.settings import get_settings
+from mapping_service.core.tables import Base
 
 config = context.config
 if config.config_file_name and config.attributes.get("configure_logging", True):

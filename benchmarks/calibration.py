@@ -34,7 +34,7 @@ import numpy as np
 from calibration.focal_fit import FocalObservations, fit_focal
 from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
-from mapping_service.camera_calibration import calibrate_frames
+from mapping_service.workers.camera_calibration import calibrate_frames
 from model.inference import NetworkCameraEstimator
 from model.segment_data import decode_video
 from sim.recorder import SimulationRequest, simulate

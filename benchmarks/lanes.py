@@ -24,9 +24,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
+from geometry.camera_file import Camera, camera_from_json  # noqa: E402
 from geometry.gps_files import read_track  # noqa: E402
-from mapping_service.camera_calibration import calibrate_frames  # noqa: E402
-from mapping_service.detect_command import Camera, camera_from_json  # noqa: E402
+from mapping_service.workers.camera_calibration import calibrate_frames  # noqa: E402
 from model.inference import (  # noqa: E402
     DEFAULT_LANES_CHECKPOINT,
     NetworkCameraEstimator,

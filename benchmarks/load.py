@@ -42,9 +42,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
-from mapping_service.api_keys import create_key  # noqa: E402
-from mapping_service.database import make_engine, session_factory, unit_of_work  # noqa: E402
-from mapping_service.http_client import LaneMapClient  # noqa: E402
+from mapping_service.cli.http_client import LaneMapClient  # noqa: E402
+from mapping_service.contributors.keys import create_key  # noqa: E402
+from mapping_service.core.database import make_engine, session_factory, unit_of_work  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "load"
 

@@ -33,7 +33,7 @@ from benchmarks.map_quality_plot import draw_curves  # noqa: E402
 from benchmarks.map_quality_world import DATA, REQUEST, traversals  # noqa: E402
 from benchmarks.map_scoring import Stretch, score  # noqa: E402
 from geometry.geodesy import LocalENU  # noqa: E402
-from mapping_service.http_client import LaneMapClient  # noqa: E402
+from mapping_service.cli.http_client import LaneMapClient  # noqa: E402
 
 LANEMAP = str(Path(sys.executable).parent / "lanemap")
 CHECKPOINTS = (1, 2, 5, 10, 20)

@@ -25,16 +25,16 @@ from sqlalchemy import select  # noqa: E402
 from benchmarks.map_quality import world_truth  # noqa: E402
 from benchmarks.map_quality_world import DATA, traversals  # noqa: E402
 from benchmarks.map_scoring import score  # noqa: E402
+from fusion.fuse import fuse  # noqa: E402
+from fusion.offsets import MapPoints, search_offset  # noqa: E402
+from fusion.traversal_lines import traversal_lines  # noqa: E402
+from fusion.types import FusionConfig  # noqa: E402
 from geometry.polyline import arc_length  # noqa: E402
 from geometry.station_frame import StationFrame  # noqa: E402
-from mapping_service import fusion_repository as repo  # noqa: E402
-from mapping_service import fusion_rows as rows  # noqa: E402
-from mapping_service.database import make_engine, session_factory  # noqa: E402
-from mapping_service.db_models import Segment  # noqa: E402
-from mapping_service.fusion_model import FusionConfig  # noqa: E402
-from mapping_service.lane_fusion import fuse  # noqa: E402
-from mapping_service.traversal_lines import traversal_lines  # noqa: E402
-from mapping_service.traversal_offsets import MapPoints, search_offset  # noqa: E402
+from mapping_service.core.database import make_engine, session_factory  # noqa: E402
+from mapping_service.core.tables import Segment  # noqa: E402
+from mapping_service.map import fusion_repository as repo  # noqa: E402
+from mapping_service.map import fusion_rows as rows  # noqa: E402
 
 
 def load(enu):

@@ -29,10 +29,10 @@ import numpy as np  # noqa: E402
 from sqlalchemy import text  # noqa: E402
 from sqlalchemy.orm import Session  # noqa: E402
 
-from mapping_service.database import make_engine  # noqa: E402
-from mapping_service.http_client import LaneMapClient  # noqa: E402
-from mapping_service.map_repository import BBox, lanes_in_bbox  # noqa: E402
-from mapping_service.migrations import upgrade  # noqa: E402
+from mapping_service.cli.http_client import LaneMapClient  # noqa: E402
+from mapping_service.core.database import make_engine  # noqa: E402
+from mapping_service.core.migrations import upgrade  # noqa: E402
+from mapping_service.map.repository import BBox, lanes_in_bbox  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "map"
 LON0, LAT0, SIDE_M, M_PER_DEG_LAT = 5.0, 52.0, 40_000.0, 111_320.0

@@ -80,7 +80,7 @@ def peak_memory(frames: int) -> tuple[float, float]:
         cmd = [
             sys.executable,
             "-m",
-            "mapping_service.cli",
+            "mapping_service.cli.main",
             "simulate",
             "--out",
             out,

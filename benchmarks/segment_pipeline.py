@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 from geometry.geodesy import LocalENU  # noqa: E402
 from geometry.polyline import point_to_polyline_distance  # noqa: E402
-from mapping_service.http_client import FINAL, LaneMapClient  # noqa: E402
+from mapping_service.cli.http_client import FINAL, LaneMapClient  # noqa: E402
 from sim.recorder import SimulationRequest, simulate  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "pipeline"

@@ -29,7 +29,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 import av  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mapping_service.http_client import LaneMapClient  # noqa: E402
+from mapping_service.cli.http_client import LaneMapClient  # noqa: E402
 
 DATA = Path(__file__).parent / ".data" / "upload"
 LANEMAP = str(Path(sys.executable).parent / "lanemap")

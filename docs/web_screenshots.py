@@ -13,8 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from mapping_service.demo import new_key, start_embedded
-from mapping_service.http_client import LaneMapClient
+from mapping_service.cli.demo import new_key, start_embedded
+from mapping_service.cli.http_client import LaneMapClient
 from sim.recorder import SimulationRequest, simulate
 
 OUT = Path(__file__).parent / "screenshots"

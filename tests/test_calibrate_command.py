@@ -8,7 +8,7 @@ import math
 import cv2
 import pytest
 
-from mapping_service.cli import main
+from mapping_service.cli.main import main
 from model.depth_trainer import train
 from tests.conftest import CALIBRATION_JSON_KEYS
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from mapping_service.cli import main
+from mapping_service.cli.main import main
 
 
 @pytest.mark.parametrize(

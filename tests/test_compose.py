@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from mapping_service.cli import build_parser
+from mapping_service.cli.main import build_parser
 
 REPO = Path(__file__).resolve().parents[1]
 

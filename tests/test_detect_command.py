@@ -8,7 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from mapping_service.detect_command import CameraFileError, detect_file, read_camera
+from geometry.camera_file import CameraFileError, read_camera
+from mapping_service.cli.detect import detect_file
 from model.inference import DetectedLane, read_frames
 from model.openlane_files import evaluate, read_ground_truth
 

@@ -45,7 +45,7 @@ def imported_modules(source: str) -> set[str]:
 #: The one `lanemap` command has offline subcommands (ARCHITECTURE.md, CLI): `train` drives the
 #: training loop itself and `eval` scores OpenLane files with the metric; everything else in the
 #: service reaches the networks through model.inference.
-CLI = "mapping_service/cli.py"
+CLI = "mapping_service/cli/main.py"
 OFFLINE_MODULES = ("model.depth_trainer", "model.lane_trainer", "model.openlane_files")
 
 
@@ -95,6 +95,8 @@ def test_the_api_process_loads_no_network():
     import subprocess
     import sys
 
-    code = "import sys, mapping_service.app; print('torch' in sys.modules, 'model' in sys.modules)"
+    code = (
+        "import sys, mapping_service.api.app; print('torch' in sys.modules, 'model' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert out.stdout.split() == ["False", "False"], out.stderr[-2000:]

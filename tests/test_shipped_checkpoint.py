@@ -6,7 +6,7 @@ within twice the median targets (0.16 m, 1 degree)."""
 import json
 
 from geometry.gps_files import read_track
-from mapping_service.camera_calibration import calibrate_frames
+from mapping_service.workers.camera_calibration import calibrate_frames
 from model.inference import DEFAULT_DEPTH_CHECKPOINT, NetworkCameraEstimator, read_frames
 
 

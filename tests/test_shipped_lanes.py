@@ -5,7 +5,7 @@ against the simulator's ground truth with the true camera."""
 
 import json
 
-from mapping_service.detect_command import camera_from_json
+from geometry.camera_file import camera_from_json
 from model.inference import DEFAULT_LANES_CHECKPOINT, NetworkLaneDetector, read_frames
 from model.openlane_files import read_ground_truth
 from model.openlane_metric import Lane, aggregate, score_frame

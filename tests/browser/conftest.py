@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from mapping_service.http_client import LaneMapClient
+from mapping_service.cli.http_client import LaneMapClient
 from tests.service.live import LiveEnvironment, map_a_segment
 
 #: WebGL with no GPU: Chromium's software renderer, which it asks to be enabled by name.

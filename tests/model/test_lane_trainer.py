@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from mapping_service.cli import main
+from mapping_service.cli.main import main
 from model.lane_trainer import LaneTrainingConfig, learning_rate_factor, load_run
 
 

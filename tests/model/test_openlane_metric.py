@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mapping_service.cli import main
+from mapping_service.cli.main import main
 from model.openlane_files import evaluate, read_ground_truth
 from model.openlane_metric import Lane, aggregate, score_frame
 

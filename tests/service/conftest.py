@@ -15,13 +15,13 @@ from fastapi.testclient import TestClient
 from sqlalchemy import text
 from sqlalchemy.orm import sessionmaker
 
-from mapping_service.api_keys import create_key
-from mapping_service.app import create_app
-from mapping_service.celery_app import make_celery
-from mapping_service.database import engine_for, make_engine
-from mapping_service.migrations import upgrade
-from mapping_service.settings import Settings
-from mapping_service.worker_context import CeleryDispatcher, WorkerContext
+from mapping_service.api.app import create_app
+from mapping_service.contributors.keys import create_key
+from mapping_service.core.database import engine_for, make_engine
+from mapping_service.core.migrations import upgrade
+from mapping_service.core.queue import CeleryDispatcher, make_celery
+from mapping_service.core.settings import Settings
+from mapping_service.workers.context import WorkerContext
 from tests.service.live import LiveEnvironment
 from tests.service.postgres import drop_database, fresh_database
 

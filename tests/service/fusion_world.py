@@ -8,7 +8,7 @@ from datetime import UTC, datetime, timedelta
 
 import numpy as np
 
-from mapping_service.fusion_model import FrameLane, Traversal
+from fusion.types import FrameLane, Traversal
 
 #: Lateral positions (m) of the street's lines from its centre, and their categories.
 LINES = ((-8.4, 21), (-6.3, 2), (-3.1, 1), (0.0, 10), (3.1, 1), (6.3, 2), (8.4, 20))

@@ -95,7 +95,7 @@ def api_key(env: LiveEnvironment, *scopes: str) -> str:
 
 def start_api(env: LiveEnvironment, name: str = "api"):
     """``lanemap serve --no-workers`` on a free port, ready; a client of it with a new key."""
-    from mapping_service.http_client import LaneMapClient
+    from mapping_service.cli.http_client import LaneMapClient
 
     port = free_port()
     env.start(name, "serve", "--no-workers", "--host", "127.0.0.1", "--port", str(port))

@@ -7,7 +7,7 @@ import uuid
 
 from sqlalchemy import text
 
-from mapping_service.database import make_engine
+from mapping_service.core.database import make_engine
 
 
 def _admin_execute(admin_url: str, sql: str) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from mapping_service.api_keys import create_key
+from mapping_service.contributors.keys import create_key
 from tests.service.conftest import blob_files, row_count
 from tests.service.test_api_upload import post
 

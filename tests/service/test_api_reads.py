@@ -8,8 +8,8 @@ import json
 
 import pytest
 
-from mapping_service.db_models import MapLane
-from mapping_service.settings import Settings
+from mapping_service.core.settings import Settings
+from mapping_service.core.tables import MapLane
 from tests.service.test_api_upload import post
 
 
@@ -45,8 +45,7 @@ def test_health_and_readiness(service):
 
 
 def test_readiness_fails_when_the_broker_is_away(service, settings):
-    from mapping_service.celery_app import make_celery
-    from mapping_service.worker_context import CeleryDispatcher
+    from mapping_service.core.queue import CeleryDispatcher, make_celery
 
     away = Settings(**{**settings.model_dump(), "broker_url": "redis://127.0.0.1:1/0"})
     service.client.app.state.lanemap.dispatcher = CeleryDispatcher(make_celery(away))

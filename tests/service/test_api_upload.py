@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from mapping_service.settings import Settings
+from mapping_service.core.settings import Settings
 from tests.service.conftest import blob_files, row_count
 
 

@@ -10,10 +10,10 @@ import pytest
 
 from geometry.geodesy import LocalENU
 from geometry.polyline import point_to_polyline_distance
-from mapping_service.cli import main
-from mapping_service.db_models import MapLane
-from mapping_service.export_command import export_text
-from mapping_service.map_repository import BBox
+from mapping_service.cli.export import export_text
+from mapping_service.cli.main import main
+from mapping_service.core.tables import MapLane
+from mapping_service.map.repository import BBox
 from tests.service.fusion_world import LINES, true_line
 
 ENU = LocalENU(52.0, 5.0, 40.0)

@@ -17,8 +17,8 @@ import httpx
 import pytest
 from sqlalchemy import text
 
-from mapping_service.blob_store import LocalBlobStore
-from mapping_service.database import make_engine
+from mapping_service.core.blob_store import LocalBlobStore
+from mapping_service.core.database import make_engine
 from tests.service.conftest import FAKE_DETECTOR, row_count
 from tests.service.live import start_api, wait_for
 from tests.service.private_servers import PrivatePostgres, PrivateRedis
@@ -119,8 +119,8 @@ def test_the_same_segment_processed_twice_at_once_gives_one_result(live, corner)
     wait_for(lambda: client.status(seg_id)["status"] in ("calibrated", *FINAL), 120, "calibrated")
     # The calibration worker queued the lane stage once; a second delivery of it, as after
     # a redelivery, goes to a second lane worker while the first is at work.
-    from mapping_service.celery_app import make_celery
-    from mapping_service.settings import Settings
+    from mapping_service.core.queue import make_celery
+    from mapping_service.core.settings import Settings
 
     celery = make_celery(Settings(broker_url=env.env["LANEMAP_BROKER_URL"], _env_file=None))
     celery.send_task("lanes.detect_segment", args=[seg_id])

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fusion.fuse import fuse
 from geometry.polyline import arc_length, point_to_polyline_distance
-from mapping_service.lane_fusion import fuse
 from tests.service.fusion_world import LINES, biased_fleet, traversal, true_line
 
 
@@ -48,7 +48,7 @@ def test_a_plain_average_of_biased_traversals_is_worse():
 
 
 def _no_offsets():
-    from mapping_service.fusion_model import FusionConfig
+    from fusion.types import FusionConfig
 
     return FusionConfig(offset_search_m=0.0, offset_prior_m=1e-6, rounds=0)
 

@@ -12,8 +12,8 @@ import av
 import numpy as np
 import pytest
 
-from mapping_service.calibration_job import run_calibration
-from mapping_service.tasks import run_stage
+from mapping_service.workers.calibration_stage import run_calibration
+from mapping_service.workers.tasks import run_stage
 from tests.service.conftest import blob_files, row_count
 from tests.service.test_api_upload import post
 
@@ -129,7 +129,7 @@ def test_decoding_past_its_limits_fails_the_segment_not_the_worker(service, simu
     assert "longer than" in st["error"], st
     service.settings.decode_timeout_s = 600.0  # and the same worker goes on working
     with service.sessions() as s:
-        from mapping_service import segment_repository as repo
+        from mapping_service.segments import repository as repo
 
         repo.set_status(s, ids[1], "uploaded", error=None)
         s.commit()

@@ -10,9 +10,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sqlalchemy.orm import Session
 
-from mapping_service.api_keys import contributor_for_key
-from mapping_service.cli import main
-from mapping_service.database import engine_for
+from mapping_service.cli.main import main
+from mapping_service.contributors.keys import contributor_for_key
+from mapping_service.core.database import engine_for
 
 
 def test_keys_create_prints_the_key_alone_on_its_last_line_and_stores_its_hash(

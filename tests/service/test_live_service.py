@@ -9,7 +9,7 @@ import signal
 
 from sqlalchemy import text
 
-from mapping_service.database import make_engine
+from mapping_service.core.database import make_engine
 from tests.service.conftest import FAKE_DETECTOR
 from tests.service.live import LiveEnvironment, map_a_segment, start_api, wait_for
 

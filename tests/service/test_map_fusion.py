@@ -10,13 +10,13 @@ import json
 import numpy as np
 from sqlalchemy import bindparam, text
 
+from fusion.types import Traversal
 from geometry.geodesy import LocalENU
-from mapping_service import map_fusion_job
-from mapping_service import segment_repository as repo
-from mapping_service.api_keys import contributor_for_key
-from mapping_service.db_models import Calibration, LaneObservation, Segment
-from mapping_service.fusion_model import Traversal
-from mapping_service.map_fusion_job import refuse_from, run_fusion
+from mapping_service.contributors.keys import contributor_for_key
+from mapping_service.core.tables import Calibration, LaneObservation, Segment
+from mapping_service.segments import repository as repo
+from mapping_service.workers import map_stage as map_fusion_job
+from mapping_service.workers.map_stage import refuse_from, run_fusion
 from tests.service.conftest import blob_files, row_count
 from tests.service.fusion_world import traversal
 

@@ -10,7 +10,7 @@ import mapbox_vector_tile
 import numpy as np
 
 from geometry.web_mercator import lonlat_from_mercator, mercator_from_lonlat, tile_bounds, tile_of
-from mapping_service.db_models import MapLane
+from mapping_service.core.tables import MapLane
 
 Z = 17
 

@@ -9,8 +9,8 @@ import os
 from sqlalchemy import inspect, text
 
 from alembic import command
-from mapping_service.database import make_engine
-from mapping_service.migrations import alembic_config, upgrade
+from mapping_service.core.database import make_engine
+from mapping_service.core.migrations import alembic_config, upgrade
 from tests.service.postgres import drop_database, fresh_database
 
 

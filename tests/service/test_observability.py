@@ -10,10 +10,10 @@ import logging
 from prometheus_client import REGISTRY
 from prometheus_client.parser import text_string_to_metric_families
 
-from mapping_service.calibration_job import run_calibration
-from mapping_service.log_context import JsonFormatter, SegmentFilter
-from mapping_service.stages import SegmentFailedError
-from mapping_service.tasks import run_stage
+from mapping_service.core.logs import JsonFormatter, SegmentFilter
+from mapping_service.workers.calibration_stage import run_calibration
+from mapping_service.workers.stages import SegmentFailedError
+from mapping_service.workers.tasks import run_stage
 from tests.service.test_api_upload import post
 
 

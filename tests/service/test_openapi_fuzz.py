@@ -17,8 +17,8 @@ from schemathesis.checks import (
     status_code_conformance,
 )
 
-from mapping_service.app import create_app
-from mapping_service.settings import Settings
+from mapping_service.api.app import create_app
+from mapping_service.core.settings import Settings
 
 CHECKS = [
     not_a_server_error,

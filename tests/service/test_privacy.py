@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mapping_service.map_fusion_job import run_fusion
-from mapping_service.settings import PrivacyZone
+from mapping_service.core.settings import PrivacyZone
+from mapping_service.workers.map_stage import run_fusion
 from tests.service.fusion_world import centre
 from tests.service.test_map_fusion import ENU, contributor, fleet, published, put
 

@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 
 from calibration.focal_fit import band_coefficient
-from mapping_service import segment_repository as repo
-from mapping_service.lane_job import run_lanes
+from mapping_service.segments import repository as repo
+from mapping_service.workers.lane_stage import run_lanes
 from tests.service.conftest import blob_files
 from tests.service.test_workers import calibrated, upload  # noqa: F401 (a fixture)
 

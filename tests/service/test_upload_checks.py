@@ -5,9 +5,9 @@ import hashlib
 
 import pytest
 
-from mapping_service.blob_store import BlobTooLargeError, LocalBlobStore
-from mapping_service.upload_checks import UploadRejectedError, check_track, probe_video
-from mapping_service.upload_pacer import UploadPacer
+from mapping_service.api.upload_pacer import UploadPacer
+from mapping_service.core.blob_store import BlobTooLargeError, LocalBlobStore
+from mapping_service.segments.upload_checks import UploadRejectedError, check_track, probe_video
 
 
 def chunks(data: bytes, n: int = 1000):

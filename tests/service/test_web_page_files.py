@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import re
 
-from mapping_service.routes_web import WEB_DIR
+from mapping_service.api.routes.web import WEB_DIR
 
 
 def test_the_root_sends_you_to_the_page(service):
@@ -43,7 +43,7 @@ def test_the_pages_own_files_name_no_other_server():
 def test_a_missing_page_file_is_a_plain_404(service):
     assert service.client.get("/ui/no-such-file.js").status_code == 404
     # Sent as written (httpx would resolve a plain ".."), so the static files see them;
-    # mapping_service/routes_web.py is one folder above the page's.
+    # mapping_service/api/routes/web.py is one folder above the page's.
     for path in (
         "/ui/%2e%2e/routes_web.py",
         "/ui/..%2froutes_web.py",

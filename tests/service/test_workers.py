@@ -9,12 +9,12 @@ from datetime import timedelta
 
 import pytest
 
-from mapping_service import segment_repository as repo
-from mapping_service.calibration_job import run_calibration
-from mapping_service.db_models import utcnow
-from mapping_service.lane_job import run_lanes
-from mapping_service.map_fusion_job import run_fusion
-from mapping_service.tasks import reconcile, run_stage
+from mapping_service.core.tables import utcnow
+from mapping_service.segments import repository as repo
+from mapping_service.workers.calibration_stage import run_calibration
+from mapping_service.workers.lane_stage import run_lanes
+from mapping_service.workers.map_stage import run_fusion
+from mapping_service.workers.tasks import reconcile, run_stage
 from tests.service.conftest import row_count
 from tests.service.test_api_upload import post
 

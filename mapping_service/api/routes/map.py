@@ -1,0 +1,118 @@
+"""``/map/lanes``: the map by bounding box, as a GeoJSON FeatureCollection paged by a cursor;
+``/map/tiles/{z}/{x}/{y}.mvt``: the same lanes as vector tiles."""
+
+from __future__ import annotations
+
+from urllib.parse import urlencode
+
+from fastapi import APIRouter, Query, Request
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import Response
+
+from mapping_service.api.auth import require_contributor
+from mapping_service.api.deps import state
+from mapping_service.api.responses import GeoJSONResponse
+from mapping_service.api.schemas import FeatureCollection, MapExtent, error_responses
+from mapping_service.core.errors import ApiError
+from mapping_service.map.repository import lanes_in_bbox, published_extent
+from mapping_service.map.service import (
+    collection_json,
+    parse_bbox,
+    parse_cursor,
+)
+from mapping_service.map.tiles import TileOutOfRangeError, lanes_tile
+
+router = APIRouter(tags=["map"])
+DEFAULT_LIMIT = 100
+MVT = "application/vnd.mapbox-vector-tile"
+
+
+@router.get(
+    "/map/lanes",
+    response_model=FeatureCollection,
+    response_class=GeoJSONResponse,
+    responses=error_responses(400, 401, 403, 422, 429),
+    summary="the lane map inside a box, GeoJSON (RFC 7946)",
+    description="Lanes as LineStrings of [lon, lat, ellipsoidal height] with their category, "
+    "number of observations and contributors, confidence and time of the last update. "
+    "Pages of `limit` lanes; follow the `next` link for the rest.",
+)
+async def map_lanes(
+    request: Request,
+    bbox: str | None = Query(None, examples=["5.10,52.08,5.12,52.09"]),
+    limit: int = Query(DEFAULT_LIMIT, ge=1),
+    next: str | None = Query(None, description="the cursor of a previous page's next link"),
+    category: int | None = Query(None, ge=0, le=21, description="an OpenLane category"),
+    min_observations: int = Query(1, ge=1),
+):
+    st = state(request)
+    box = parse_bbox(bbox, st.settings.max_bbox_area_deg2)
+    if limit > st.settings.max_page_size:
+        raise ApiError(400, f"limit is at most {st.settings.max_page_size}", "limit")
+    after = parse_cursor(next)
+
+    def page():  # the blocking part, in one trip to the thread pool
+        with st.sessions() as session:
+            if st.settings.map_requires_key:
+                require_contributor(request, session, "read")
+            return lanes_in_bbox(session, box, limit + 1, after, category, min_observations)
+
+    rows = await run_in_threadpool(page)
+    links = []
+    if len(rows) > limit:
+        rows = rows[:limit]
+        params = {k: v for k, v in request.query_params.items() if k != "next"}
+        params["next"] = str(rows[-1].id)
+        href = f"{request.url.path}?{urlencode(params)}"
+        links.append({"rel": "next", "href": href, "type": "application/geo+json"})
+    body = collection_json([r.geojson for r in rows], links)
+    return GeoJSONResponse(body.encode())
+
+
+@router.get(
+    "/map/extent", response_model=MapExtent, responses=error_responses(401, 403, 429),
+    summary="the box round every published lane (where a map view starts)",
+)  # fmt: skip
+async def map_extent(request: Request):
+    st = state(request)
+
+    def extent():
+        with st.sessions() as session:
+            if st.settings.map_requires_key:
+                require_contributor(request, session, "read")
+            return published_extent(session)
+
+    box, n = await run_in_threadpool(extent)
+    bbox = None if box is None else [box.min_lon, box.min_lat, box.max_lon, box.max_lat]
+    return MapExtent(bbox=bbox, lanes=n)
+
+
+@router.get(
+    "/map/tiles/{z}/{x}/{y}.mvt",
+    response_class=Response,
+    responses={
+        200: {"content": {MVT: {}}, "description": "the tile's published lanes"},
+        204: {"description": "no published lane in the tile"},
+        **error_responses(400, 401, 403, 422, 429),
+    },
+    summary="the published lanes as a Mapbox Vector Tile (zoom 14 to 22)",
+    description="Layer `lanes`, extent 4096: each lane a LineString with its id, category, "
+    "n_observations, n_contributors, n_devices, sigma_m and confidence. For MapLibre, deck.gl "
+    "or QGIS: `.../map/tiles/{z}/{x}/{y}.mvt` as a vector tile source, maxzoom 22, minzoom 14.",
+)
+async def map_tile(request: Request, z: int, x: int, y: int):
+    st = state(request)
+
+    def tile():
+        with st.sessions() as session:
+            if st.settings.map_requires_key:
+                require_contributor(request, session, "read")
+            return lanes_tile(session, z, x, y)
+
+    try:
+        data = await run_in_threadpool(tile)
+    except TileOutOfRangeError as err:
+        raise ApiError(400, str(err), "z") from None
+    if not data:
+        return Response(status_code=204)
+    return Response(data, media_type=MVT)

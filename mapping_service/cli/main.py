@@ -1,0 +1,282 @@
+"""The ``lanemap`` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 480x320, got {text!r}"
+        ) from None
+    if w < 32 or h < 32 or w % 2 or h % 2:
+        raise argparse.ArgumentTypeError("width and height must be even and at least 32 pixels")
+    return w, h
+
+
+def _positive(kind):
+    def parse(text: str):
+        value = kind(text)
+        if value <= 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+        return value
+
+    return parse
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from sim.recorder import SimulationRequest, simulate
+
+    width, height = args.size
+    req = SimulationRequest(
+        out=Path(args.out),
+        preset=args.preset,
+        seed=args.seed,
+        segments=args.segments,
+        vehicles=args.vehicles,
+        frames=args.frames,
+        fps=args.fps,
+        width=width,
+        height=height,
+        workers=args.workers,
+        supersample=args.supersample,
+        depth=args.depth,
+        distortion=args.distortion,
+    )
+    with tqdm(
+        total=req.segments * req.frames, unit="frame", desc="simulate", disable=args.quiet
+    ) as bar:
+        try:
+            folders = simulate(req, progress=bar.update)
+        except ValueError as err:
+            print(f"lanemap simulate: {err}", file=sys.stderr)
+            return 2
+    for folder in folders:
+        print(folder)
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    if args.what == "depth":
+        from model.depth_trainer import export_weights, train
+
+        shown, extra = ("gps", "turn"), {}
+    else:
+        from model.lane_trainer import export_weights, train
+
+        shown = ("x", "z")
+        extra = {"depth_checkpoint": Path(args.depth_checkpoint) if args.depth_checkpoint else None}
+    config = args.config or "tiny"
+    with tqdm(unit="step", desc=f"train {args.what} ({config})", disable=args.quiet) as bar:
+
+        def progress(step: int, record: dict) -> None:
+            if bar.total is None:  # known once the data is read; a resumed run starts part way
+                bar.reset(total=record["total_steps"])
+                bar.update(step - 1)
+            bar.update(1)
+            post = {k: f"{record[k]:.3f}" for k in shown}
+            bar.set_postfix(epoch=record["epoch"], loss=f"{record['loss']:.4f}", **post)
+
+        try:
+            run = train(
+                Path(args.data),
+                Path(args.out),
+                config,
+                epochs=args.epochs,
+                batch_size=args.batch_size,
+                resume=args.resume,
+                max_steps=args.max_steps,
+                progress=progress,
+                **extra,
+            )
+        except (FileNotFoundError, ValueError) as err:
+            print(f"lanemap train: {err}", file=sys.stderr)
+            return 2
+    print(f"{args.out}: epoch {run.epoch}, step {run.step}")
+    if args.export:
+        export_weights(run, Path(args.export))
+        print(f"{args.export}: weights for inference")
+    return 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    import json
+
+    from geometry.gps_files import GpsFormatError, read_track
+    from mapping_service.workers.camera_calibration import calibrate_frames
+    from model.inference import NetworkCameraEstimator, read_frames
+
+    try:
+        frames, fps = read_frames(Path(args.video))
+        track = read_track(Path(args.gps)) if args.gps else None
+        estimator = NetworkCameraEstimator(args.checkpoint)
+    except (FileNotFoundError, ValueError, GpsFormatError) as err:
+        print(f"lanemap calibrate: {err}", file=sys.stderr)
+        return 2
+    cal, diag = calibrate_frames(frames, fps, estimator, args.rz_min, track)
+    if args.plot:
+        from mapping_service.cli.calibration_plot import draw_calibration
+
+        draw_calibration(cal, diag, Path(args.plot))
+    out = cal.to_json()
+    out["gps_scale"] = diag.gps_scale
+    if args.json:
+        print(json.dumps(out))
+    else:
+        focal = "none (the segment never turns enough)" if cal.fx is None else f"{cal.fx:.1f} px"
+        print(f"verdict          {cal.verdict}")
+        print(
+            f"focal length     {focal}  (pairs used {cal.frames_used}/{cal.frames_total}, "
+            f"largest |r_z| {cal.max_abs_rz:.3f} rad)"
+        )
+        print(f"principal point  {cal.cx:.1f}, {cal.cy:.1f} px  ({cal.width}x{cal.height})")
+        print(
+            f"camera height    {cal.camera_height_m.value:.2f} m  "
+            f"(+-{cal.camera_height_m.spread:.2f})"
+        )
+        print(f"pitch / roll     {cal.pitch_deg.value:.2f} / {cal.roll_deg.value:.2f} deg")
+        print(f"yaw offset       {cal.yaw_deg.value:.2f} deg")
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+
+    from model.openlane_files import OpenLaneFileError, evaluate
+
+    try:
+        scores = evaluate(Path(args.pred), Path(args.gt), Path(args.list))
+    except OpenLaneFileError as err:
+        print(f"lanemap eval: {err}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(dataclasses.asdict(scores)))
+        return 0
+    print(f"OpenLane 3D lanes, {scores.frames} images")
+    print(f"F1 {100 * scores.f1:.2f}  recall {100 * scores.recall:.2f}  ", end="")
+    print(f"precision {100 * scores.precision:.2f}  category {100 * scores.category_accuracy:.2f}")
+    print(f"x error near / far  {scores.x_error_near:.3f} / {scores.x_error_far:.3f} m")
+    print(f"z error near / far  {scores.z_error_near:.3f} / {scores.z_error_far:.3f} m")
+    return 0
+
+
+def _detect(args: argparse.Namespace) -> int:
+    from geometry.camera_file import CameraFileError, read_camera
+    from mapping_service.cli.detect import detect_file
+    from model.inference import NetworkLaneDetector
+
+    try:
+        camera = read_camera(Path(args.camera))
+        detector = NetworkLaneDetector(args.checkpoint, args.depth_checkpoint)
+        n = detect_file(Path(args.source), camera, detector, Path(args.out))
+    except (FileNotFoundError, ValueError, CameraFileError) as err:
+        print(f"lanemap detect: {err}", file=sys.stderr)
+        return 2
+    print(f"{args.out}: lanes of {n} frame(s), OpenLane JSON and an overlay")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from mapping_service.cli.service import add_service_commands
+    from sim.presets import PRESETS
+
+    parser = argparse.ArgumentParser(prog="lanemap", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser(
+        "simulate", help="record segments (video + GPS + ground truth) in a synthetic world"
+    )
+    sim.add_argument("--out", required=True, help="output folder")
+    sim.add_argument("--preset", default="rural", choices=sorted(PRESETS))
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--segments", type=_positive(int), default=1)
+    sim.add_argument("--vehicles", type=_positive(int), default=1)
+    sim.add_argument("--frames", type=_positive(int), default=100)
+    sim.add_argument("--fps", type=_positive(float), default=10.0)
+    sim.add_argument("--size", type=_size, default=(480, 320), help="WIDTHxHEIGHT")
+    sim.add_argument("--workers", type=_positive(int), default=2, help="rendering processes")
+    sim.add_argument(
+        "--supersample",
+        type=_positive(int),
+        default=1,
+        help="samples per pixel along each axis (2: 4x supersampling)",
+    )
+    sim.add_argument("--depth", action="store_true", help="also write per-frame depth maps")
+    sim.add_argument(
+        "--distortion", action="store_true", help="give the dashcams barrel lens distortion"
+    )
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=_simulate)
+
+    tr = sub.add_parser("train", help="train a network on recorded segments")
+    tr.add_argument(
+        "what",
+        choices=["depth", "lanes"],
+        help="depth: depth + pose/intrinsics networks; lanes: the lane network (depth frozen)",
+    )
+    tr.add_argument(
+        "--config",
+        choices=["tiny", "paper", "tiny_no_bev", "paper_no_bev"],
+        help="default tiny (the _no_bev ones are for lanes)",
+    )
+    tr.add_argument("--depth-checkpoint", help="lanes: the frozen depth net (default: shipped)")
+    tr.add_argument(
+        "--data", required=True, help="folder with segments/<id>/video.mp4 + GPS (+ lanes/)"
+    )
+    tr.add_argument("--out", required=True, help="checkpoint file to write (and resume)")
+    tr.add_argument("--epochs", type=_positive(int), default=None)
+    tr.add_argument("--batch-size", type=_positive(int), default=None)
+    tr.add_argument("--max-steps", type=_positive(int), default=None)
+    tr.add_argument("--resume", action="store_true", help="continue an existing --out")
+    tr.add_argument("--export", default=None, help="also write the weights alone to this file")
+    tr.add_argument("--quiet", action="store_true")
+    tr.set_defaults(func=_train)
+
+    cal = sub.add_parser("calibrate", help="estimate a dashcam's camera from its video")
+    cal.add_argument("video")
+    cal.add_argument("--gps", help="the segment's GPS track (CSV or GPX), for metric scale")
+    cal.add_argument(
+        "--rz-min",
+        type=float,
+        default=0.03,
+        help="least yaw per 0.1 s (rad) for a pair to count in the focal fit",
+    )
+    cal.add_argument("--checkpoint", help="depth/pose checkpoint (default: the shipped one)")
+    cal.add_argument("--json", action="store_true", help="print one JSON object")
+    cal.add_argument("--plot", help="write the (r_z, f) calibration picture to this PNG")
+    cal.set_defaults(func=_calibrate)
+
+    det = sub.add_parser("detect", help="find the 3D lanes of an image or a video")
+    det.add_argument("source", help="an image (PNG/JPEG) or a video")
+    det.add_argument("--camera", required=True, help="calibration.json or calibrate --json")
+    det.add_argument("--out", default="lanes", help="folder for the JSON files and the overlay")
+    det.add_argument("--checkpoint", help="lane network checkpoint (default: the shipped one)")
+    det.add_argument("--depth-checkpoint", help="depth network (default: the shipped one)")
+    det.set_defaults(func=_detect)
+
+    ev = sub.add_parser("eval", help="score 3D lane predictions with the OpenLane metric")
+    ev.add_argument("--pred", required=True, help="folder of prediction JSON files")
+    ev.add_argument("--gt", required=True, help="folder of OpenLane annotation JSON files")
+    ev.add_argument("--list", required=True, help="the images to score, one path a line")
+    ev.add_argument("--json", action="store_true", help="print one JSON object (fractions, m)")
+    ev.set_defaults(func=_eval)
+    add_service_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""The service's subcommands: ``serve``, ``worker``, ``migrate``, ``keys create|revoke``, ``demo``,
+``export`` and ``contributors forget``.
+``--data-dir`` (or ``LANEMAP_DATA_DIR``) says where the embedded default keeps its files."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+
+def _configure(args: argparse.Namespace):
+    if getattr(args, "data_dir", None):
+        os.environ["LANEMAP_DATA_DIR"] = str(args.data_dir)
+    from mapping_service.core.logs import configure_logging
+    from mapping_service.core.settings import get_settings
+
+    get_settings.cache_clear()
+    settings = get_settings()
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    configure_logging(settings.log_format)
+    return settings
+
+
+#: How long an idle client connection stays open: a map viewer asks again every few seconds
+#: (uvicorn's own 5 s would make it connect anew each time); nginx's default.
+KEEP_ALIVE_S = 75
+
+
+def _period(settings) -> float:
+    return max(1.0, min(300.0, settings.stuck_after_s / 2))
+
+
+def _serve(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.api.app import create_app
+    from mapping_service.core.migrations import upgrade
+
+    upgrade(settings.resolved_database_url)
+    if args.no_workers:
+        import uvicorn
+
+        from mapping_service.core.logs import logging_config
+
+        # Several processes share the port; each builds its app from the same environment.
+        uvicorn.run(
+            "mapping_service.api.app:create_app", factory=True, host=args.host, port=args.port,
+            workers=args.processes, log_config=logging_config(settings.log_format),
+            timeout_keep_alive=KEEP_ALIVE_S,
+        )  # fmt: skip
+        return 0
+    app = create_app(settings)
+    from mapping_service.core.queue import QUEUES
+    from mapping_service.workers.runner import serve_embedded
+
+    print(
+        f"LaneMap on http://{args.host}:{args.port}/ (the web page; the API's docs at /docs; "
+        f"data in {settings.data_dir})",
+        flush=True,
+    )
+    serve_embedded(app, args.host, args.port, list(QUEUES), _period(settings))
+    return 0
+
+
+def _worker(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.workers.runner import run_worker
+
+    queues = [q for q in args.queues.split(",") if q]
+    run_worker(queues, _period(settings), metrics_port=args.metrics_port)
+    return 0
+
+
+def _migrate(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.core.migrations import upgrade
+
+    upgrade(settings.resolved_database_url)
+    print("the database is at the newest revision")
+    return 0
+
+
+def _keys_create(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.contributors.keys import ScopeError, create_key
+    from mapping_service.core.database import engine_for, session_factory, unit_of_work
+    from mapping_service.core.migrations import upgrade
+
+    upgrade(settings.resolved_database_url)
+    try:
+        with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
+            new = create_key(s, args.name, args.scopes)
+    except ScopeError as err:
+        print(f"lanemap: {err}", file=sys.stderr)
+        return 2
+    print(f"API key for contributor {new.contributor_id} ({new.name}, {args.scopes}); shown once:")
+    print(new.key)
+    return 0
+
+
+def _keys_revoke(args: argparse.Namespace) -> int:
+    settings = _configure(args)
+    from mapping_service.contributors.keys import revoke_key
+    from mapping_service.core.database import engine_for, session_factory, unit_of_work
+
+    with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
+        found = revoke_key(s, args.contributor_id)
+    if not found:
+        print(f"lanemap: no contributor {args.contributor_id}", file=sys.stderr)
+        return 2
+    print(f"the key of contributor {args.contributor_id} is revoked")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from mapping_service.cli.export import run_export
+
+    return run_export(args, _configure(args))
+
+
+def _forget(args: argparse.Namespace) -> int:
+    """An operator deletes a contributor's data (as ``DELETE /contributors/me/data`` does)."""
+    settings = _configure(args)
+    from mapping_service.contributors.data import finish, forget_contributor
+    from mapping_service.core.blob_store import LocalBlobStore
+    from mapping_service.core.database import engine_for, session_factory
+    from mapping_service.core.queue import CeleryDispatcher, make_celery
+    from mapping_service.core.tables import Contributor
+
+    with session_factory(engine_for(settings.resolved_database_url))() as s:
+        if s.get(Contributor, args.contributor_id) is None:
+            print(f"lanemap: no contributor {args.contributor_id}", file=sys.stderr)
+            return 2
+        done = forget_contributor(s, args.contributor_id)
+        s.commit()
+    finish(done, LocalBlobStore(settings.blob_dir), CeleryDispatcher(make_celery(settings)))
+    print(
+        f"deleted {done.segments} segments, {done.observations} observations and "
+        f"{done.map_lanes} map lanes; {len(done.refuse_from)} areas queued to be fused again"
+    )
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from mapping_service.cli.demo import run_demo
+
+    return run_demo(args)
+
+
+def add_service_commands(sub) -> None:
+    data_dir = {"help": "where the embedded default keeps its files (./lanemap-data)"}
+    serve = sub.add_parser("serve", help="run the API (and, embedded, the workers)")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--data-dir", **data_dir)
+    serve.add_argument("--no-workers", action="store_true", help="the API alone")
+    serve.add_argument("--processes", type=int, default=1, help="API processes (with --no-workers)")
+    serve.set_defaults(func=_serve)
+
+    worker = sub.add_parser("worker", help="run a worker for some queues")
+    worker.add_argument("--queues", default="calibration,lanes,map")
+    worker.add_argument("--metrics-port", type=int, default=None, help="serve task metrics")
+    worker.add_argument("--data-dir", **data_dir)
+    worker.set_defaults(func=_worker)
+
+    migrate = sub.add_parser("migrate", help="bring the database to the newest schema")
+    migrate.add_argument("--data-dir", **data_dir)
+    migrate.set_defaults(func=_migrate)
+
+    keys = sub.add_parser("keys", help="contributors' API keys")
+    keys_sub = keys.add_subparsers(dest="keys_command", required=True)
+    create = keys_sub.add_parser("create", help="make a key; it is printed once, on the last line")
+    create.add_argument("name")
+    create.add_argument("--scopes", default="upload,read", help="of upload, read, admin")
+    create.add_argument("--data-dir", **data_dir)
+    create.set_defaults(func=_keys_create)
+    revoke = keys_sub.add_parser("revoke", help="refuse a contributor's key from now on")
+    revoke.add_argument("contributor_id", type=int)
+    revoke.add_argument("--data-dir", **data_dir)
+    revoke.set_defaults(func=_keys_revoke)
+
+    ex = sub.add_parser("export", help="write the map inside a box as GeoJSON or Lanelet2")
+    ex.add_argument("--bbox", required=True, help="min_lon,min_lat,max_lon,max_lat")
+    ex.add_argument("--format", choices=("geojson", "lanelet2"), default="geojson")
+    ex.add_argument("--out", type=Path, default=None, help="a file (default: standard output)")
+    ex.add_argument(
+        "--candidates", action="store_true", help="also lanes not yet seen often enough to publish"
+    )
+    ex.add_argument("--data-dir", **data_dir)
+    ex.set_defaults(func=_export)
+
+    people = sub.add_parser("contributors", help="contributors' data")
+    people_sub = people.add_subparsers(dest="contributors_command", required=True)
+    forget = people_sub.add_parser(
+        "forget", help="delete everything a contributor uploaded, and fuse their areas again"
+    )
+    forget.add_argument("contributor_id", type=int)
+    forget.add_argument("--data-dir", **data_dir)
+    forget.set_defaults(func=_forget)
+
+    demo = sub.add_parser("demo", help="simulate a segment, upload it, show what was found")
+    demo.add_argument("--url", default=None, help="a running service (default: start one)")
+    demo.add_argument("--key", default=None, help="an API key (default: make one)")
+    demo.add_argument("--data-dir", **data_dir)
+    demo.add_argument("--frames", type=int, default=60)
+    demo.add_argument("--port", type=int, default=8765, help="for the embedded service")
+    demo.set_defaults(func=_demo)

@@ -1,0 +1,87 @@
+"""Deleting a contributor's data, at their request or an operator's: their segments' videos,
+GPS tracks, cameras, drawn frames and lane observations go, and so at once do the map lanes
+those went into; the segments stay as tombstones (status ``deleted``, nothing of the
+recording left). The map lanes are then rebuilt from everyone else's traversals by
+``map.refuse_area``, one task per overlapping area that is left."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sqlalchemy import delete, select
+from sqlalchemy.orm import Session
+
+from mapping_service.core.blob_store import BlobStore
+from mapping_service.core.queue import REFUSE_TASK
+from mapping_service.core.tables import (
+    Calibration,
+    LaneObservation,
+    Segment,
+    SegmentFrame,
+    TraversalLineRow,
+    utcnow,
+)
+from mapping_service.map import fusion_repository as fusion_repo
+from mapping_service.segments import repository as repo
+from mapping_service.segments.status import Status
+
+
+@dataclass(frozen=True)
+class Forgotten:
+    segments: int
+    observations: int
+    map_lanes: int
+    #: One mapped segment per area to fuse again (send ``REFUSE_TASK`` for each, after commit).
+    refuse_from: list[str]
+    #: Blobs no other segment holds (delete them after commit).
+    blobs: list[str]
+
+
+def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
+    fusion_repo.lock(session)
+    segs = list(
+        session.scalars(
+            select(Segment)
+            .where(Segment.contributor_id == contributor_id, Segment.status != Status.DELETED)
+            .with_for_update()  # a stage finishing now waits, then finds the segment deleted
+        )
+    )
+    ids = [s.id for s in segs]
+    if not ids:
+        return Forgotten(0, 0, 0, [], [])
+    # Every mapped segment that overlaps theirs is in an area to fuse again (found by box, so
+    # a second deletion in the same area before the first is fused again still finds it).
+    neighbours = [
+        s for s in fusion_repo.component(session, segs, [Status.MAPPED]) if s.id not in set(ids)
+    ]
+    n_lanes = fusion_repo.replace_lanes(session, ids, [])
+    n_obs = session.execute(delete(LaneObservation).where(LaneObservation.segment_id.in_(ids)))
+    session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(ids)))
+    session.execute(delete(Calibration).where(Calibration.segment_id.in_(ids)))
+    keys = {k for s in segs for k in (s.video_key, s.gps_key)}
+    drawn = select(SegmentFrame.blob_key).where(SegmentFrame.segment_id.in_(ids))
+    keys |= set(session.scalars(drawn))
+    session.execute(delete(SegmentFrame).where(SegmentFrame.segment_id.in_(ids)))
+    for s in segs:
+        s.status, s.updated_at = Status.DELETED, utcnow()
+        s.error = "deleted with its contributor's data"
+        s.device_id = s.recorded_at = s.idempotency_key = None
+        s.video_key = s.gps_key = ""
+        s.content_sha256 = f"deleted-{s.id}"  # the same video uploaded again is new
+        s.min_lon = s.min_lat = s.max_lon = s.max_lat = s.path = None
+    session.flush()
+    blobs = sorted(k for k in keys if k and not repo.blob_in_use(session, k))
+    seeds, covered = [], set()
+    for n in sorted(neighbours, key=lambda s: s.id):
+        if n.id not in covered:
+            seeds.append(n.id)
+            covered |= {s.id for s in fusion_repo.component(session, [n], [Status.MAPPED])}
+    return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, seeds, blobs)
+
+
+def finish(forgotten: Forgotten, store: BlobStore, dispatcher) -> None:
+    """After the commit: the blobs deleted and the areas queued for fusion."""
+    for key in forgotten.blobs:
+        store.delete(key)
+    for seg_id in forgotten.refuse_from:
+        dispatcher.send(REFUSE_TASK, seg_id)

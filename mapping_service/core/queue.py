@@ -1,0 +1,65 @@
+"""The Celery application, configured as the architecture page says: late acks, a task
+whose worker dies is given back to the queue, one message prefetched at a time, no result
+backend (the segment's row in the database is the source of truth).
+
+The broker is Redis (or RabbitMQ) in production and a SQLite file through kombu's SQLAlchemy
+transport in the embedded default."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from celery import Celery
+from kombu import Queue
+
+from mapping_service.core.settings import Settings
+
+QUEUES = ("calibration", "lanes", "map")
+#: The tasks' names, the one place they are spelled (workers register them, the API sends them).
+CALIBRATE_TASK = "calibration.fit_segment"
+LANES_TASK = "lanes.detect_segment"
+FUSE_TASK = "map.fuse_area"
+REFUSE_TASK = "map.refuse_area"
+RECONCILE_TASK = "segments.reconcile"
+ROUTES = {
+    CALIBRATE_TASK: {"queue": "calibration"},
+    LANES_TASK: {"queue": "lanes"},
+    FUSE_TASK: {"queue": "map"},
+    REFUSE_TASK: {"queue": "map"},
+    RECONCILE_TASK: {"queue": "calibration"},
+}
+
+
+class Dispatcher(Protocol):
+    def send(self, task: str, segment_id: str) -> None: ...
+
+
+class CeleryDispatcher:
+    def __init__(self, app):
+        self.app = app
+
+    def send(self, task: str, segment_id: str) -> None:
+        self.app.send_task(task, args=[segment_id])
+
+
+def make_celery(settings: Settings) -> Celery:
+    app = Celery("lanemap", broker=settings.resolved_broker_url)
+    app.conf.update(
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_ignore_result=True,
+        task_queues=[Queue(q) for q in QUEUES],
+        task_routes=ROUTES,
+        task_default_queue="calibration",
+        broker_connection_retry_on_startup=True,
+        worker_hijack_root_logger=False,
+        beat_schedule={"reconcile": {"task": RECONCILE_TASK, "schedule": 300.0}},
+    )
+    if settings.resolved_broker_url.startswith(("redis", "rediss")):
+        # A segment takes minutes; Redis gives an unacknowledged message to another worker
+        # only after this long, so it must outlast the longest task. (The SQLAlchemy
+        # transport hands its options to create_engine, so it gets none.)
+        app.conf.broker_transport_options = {"visibility_timeout": 4 * 3600}
+    app.conf.imports = ("mapping_service.workers.tasks",)
+    return app

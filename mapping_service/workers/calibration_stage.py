@@ -1,0 +1,74 @@
+"""The calibration stage of a segment: its video and GPS through ``calibrate_frames``, the
+result stored, the lane stage enqueued. Idempotent: a segment already past this stage for
+the current pipeline version only has its next stage enqueued again."""
+
+from __future__ import annotations
+
+from geometry.gps_files import read_track
+from mapping_service.core.database import unit_of_work
+from mapping_service.core.queue import LANES_TASK
+from mapping_service.core.settings import PIPELINE_VERSION
+from mapping_service.segments import repository as repo
+from mapping_service.segments.calibration_picture import pairs_json
+from mapping_service.segments.status import FINAL, Status
+from mapping_service.workers.camera_calibration import calibrate_frames
+from mapping_service.workers.context import WorkerContext
+from mapping_service.workers.stages import start_stage
+
+
+def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
+    """Calibrates the segment; returns the status it ends in."""
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id)
+        if seg is None:
+            return "missing"
+        cal = repo.calibration(s, segment_id)
+        done = cal is not None and cal.pipeline_version == PIPELINE_VERSION
+        if seg.status in FINAL or (done and seg.status != Status.CALIBRATING):
+            status = seg.status
+        else:
+            status = None
+            start_stage(s, seg, Status.CALIBRATING, seg.frames, ctx.settings.max_attempts)
+        video_key, gps_key, recorded_at = seg.video_key, seg.gps_key, seg.recorded_at
+        fps, width, height, n_frames = seg.fps, seg.width, seg.height, seg.frames
+        contributor_id, device_id = seg.contributor_id, seg.device_id
+    if status is not None:
+        if status in (Status.CALIBRATED, Status.DETECTING):
+            ctx.dispatcher.send(LANES_TASK, segment_id)
+        return status
+
+    # Bounded memory: the fit runs on the working frames and is scaled back to the video.
+    work = ctx.decode(ctx.store.local_path(video_key), fps, width, height)
+    track = read_track(ctx.store.local_path(gps_key), recorded_at)
+    result, diag = calibrate_frames(
+        work.frames,
+        work.fps,
+        ctx.estimator(),
+        rz_min=ctx.settings.r_z_min,
+        track=track,
+        # pairs done, shown as frames of the video (the stage's total)
+        progress=lambda d, _: ctx.progress(segment_id, min(d * work.every, n_frames), n_frames),
+    )
+    data = {**result.at_size(width, height).to_json(), "camera_source": "segment"}
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id, lock=True)
+        if seg is None or seg.status in FINAL:  # deleted while it was being calibrated
+            return "missing" if seg is None else seg.status
+        if data["fx"] is None and device_id:
+            # Too little turning to fit a focal length: the same camera's newest fit stands in.
+            other = repo.device_calibration(s, contributor_id, device_id)
+            if other is not None:
+                data = {**other.result, "camera_source": "device", "frames_total": n_frames}
+        data["pairs"] = pairs_json(diag, result.width)  # this segment's own, for its picture
+        repo.save_calibration(s, segment_id, PIPELINE_VERSION, data)
+        status = Status.CALIBRATED if data["fx"] is not None else Status.INSUFFICIENT_ROTATION
+        error = None
+        if status == Status.INSUFFICIENT_ROTATION:
+            error = (
+                f"no pair of frames turned by r_z_min = {ctx.settings.r_z_min} rad or more "
+                f"(the largest turn was {data['max_abs_rz']:.4f} rad): drive a curve"
+            )
+        repo.set_status(s, segment_id, status, n_frames, n_frames, error)
+    if status == Status.CALIBRATED:
+        ctx.dispatcher.send(LANES_TASK, segment_id)
+    return status

@@ -1,0 +1,67 @@
+"""Running a Celery worker the way the architecture page says (solo pool: one task at a time,
+the networks loaded once, CUDA-safe), with the reconciler on a timer beside it, and running
+the API server and such a worker in one process for the embedded default."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+log = logging.getLogger(__name__)
+
+
+def _reconcile_forever(stop: threading.Event, period_s: float) -> None:
+    from mapping_service.workers.context import worker_context
+    from mapping_service.workers.tasks import reconcile
+
+    while not stop.wait(period_s):
+        try:
+            ids = reconcile(worker_context())
+            if ids:
+                log.warning("re-enqueued %d stuck segment(s): %s", len(ids), ", ".join(ids))
+        except Exception:  # the database may be briefly away; try again next period
+            log.exception("reconciling failed")
+
+
+def run_worker(
+    queues: list[str], reconcile_period_s: float, hostname: str | None = None,
+    metrics_port: int | None = None,
+) -> None:  # fmt: skip
+    """Blocks until the worker is told to stop (SIGINT/SIGTERM: it finishes its task first).
+    With ``metrics_port``, its task metrics are served there for Prometheus."""
+    from mapping_service.workers import tasks  # noqa: F401 (registers the tasks)
+    from mapping_service.workers.celery_app import celery_app
+
+    if metrics_port:
+        from prometheus_client import start_http_server
+
+        start_http_server(metrics_port)
+
+    stop = threading.Event()
+    timer = threading.Thread(
+        target=_reconcile_forever, args=(stop, reconcile_period_s), daemon=True
+    )
+    timer.start()
+    argv = ["worker", "--pool=solo", "--concurrency=1", "--loglevel=INFO", "-Q", ",".join(queues)]
+    if hostname:
+        argv.append(f"--hostname={hostname}")
+    try:
+        celery_app.worker_main(argv)
+    finally:
+        stop.set()
+
+
+def serve_embedded(app, host: str, port: int, queues: list[str], period_s: float) -> None:
+    """The API on a thread and a worker in the main thread (Celery wants the signals)."""
+    import uvicorn
+
+    server = uvicorn.Server(
+        uvicorn.Config(app, host=host, port=port, log_config=None, timeout_keep_alive=75)
+    )
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        run_worker(queues, period_s, hostname="embedded@%h")
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)

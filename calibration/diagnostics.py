@@ -3,6 +3,7 @@ paper's fit (each pair's turn against its focal length, and which pairs the fit 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,3 +20,18 @@ class CalibrationDiagnostics:
     head_principal_point: tuple[float, float]  # px, the intrinsics head's median
     road_from_flow: bool  # the road plane came from the road's flow (else from the depth net)
     span_s: float  # s between the frames of each pair
+
+    def pairs_json(self, fit_width: int) -> dict:
+        """What the calibration picture needs of a fit, stored in the calibration's JSON as
+        ``pairs`` (at the size the fit ran at)."""
+        return {
+            "fit_width": fit_width,
+            "span_s": self.span_s,
+            "rz": [_number(r, 6) for r in self.rz.tolist()],
+            "f_hat": [_number(f, 2) for f in self.f_hat.tolist()],
+            "used": [bool(u) for u in self.used.tolist()],
+        }
+
+
+def _number(x: float, digits: int) -> float | None:
+    return round(float(x), digits) if math.isfinite(x) else None

@@ -9,7 +9,7 @@ import csv
 import io
 import json
 import xml.etree.ElementTree as ET
-from datetime import datetime
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -75,12 +75,24 @@ def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:
             stamps.append(datetime.fromisoformat(child["time"].replace("Z", "+00:00")))
         except (KeyError, ValueError, AttributeError):
             raise GpsFormatError("every GPX track point needs lat, lon and a time") from None
-        alt.append(float(child["ele"]) if child.get("ele") else np.nan)
-        speed.append(float(child["speed"]) if child.get("speed") else np.nan)
-        course.append(float(child["course"]) if child.get("course") else np.nan)
-    origin = start or stamps[0]
-    t = np.array([(s - origin).total_seconds() for s in stamps])
-    return _track(t, lat, lon, alt, speed, course)
+        for name, out in (("ele", alt), ("speed", speed), ("course", course)):
+            try:
+                out.append(float(child[name]) if child.get(name) else np.nan)
+            except ValueError:
+                raise GpsFormatError(f"a GPX {name} is not a number: {child[name]!r}") from None
+    return _track(_elapsed(stamps, start), lat, lon, alt, speed, course)
+
+
+def _elapsed(stamps: list[datetime], start: datetime | None) -> np.ndarray:
+    """Seconds from ``start`` (default: the first stamp). Times without a zone are UTC, as
+    GPX and RFC 7946 say; a time before the calendar's first day is refused."""
+    try:
+        aware = [s if s.tzinfo else s.replace(tzinfo=UTC) for s in stamps]
+        origin = start or aware[0]
+        origin = origin if origin.tzinfo else origin.replace(tzinfo=UTC)
+        return np.array([(s - origin).total_seconds() for s in aware])
+    except OverflowError:
+        raise GpsFormatError("a fix time lies outside the calendar") from None
 
 
 def _nmea_fields(line: str) -> list[str] | None:
@@ -165,8 +177,7 @@ def _seconds(stamps: list, start: datetime | None = None) -> np.ndarray:
             t = np.array(stamps, dtype=float)
             return t - t[0]
         parsed = [datetime.fromisoformat(str(s).replace("Z", "+00:00")) for s in stamps]
-        origin = start or parsed[0]
-        return np.array([(p - origin).total_seconds() for p in parsed])
+        return _elapsed(parsed, start)
     except (TypeError, ValueError):
         raise GpsFormatError("GeoJSON times must be ISO 8601 strings or seconds") from None
 
@@ -181,6 +192,8 @@ def parse_geojson(text: str, start: datetime | None = None) -> GpsTrack:
     except json.JSONDecodeError as err:
         raise GpsFormatError(f"GeoJSON is not valid JSON: {err}") from None
     features = doc.get("features", [doc]) if isinstance(doc, dict) else []
+    if not isinstance(features, list):
+        raise GpsFormatError("a GeoJSON FeatureCollection's features must be a list")
     features = [
         ft if ft.get("type") == "Feature" else {"geometry": ft, "properties": {}}
         for ft in features
@@ -189,9 +202,16 @@ def parse_geojson(text: str, start: datetime | None = None) -> GpsTrack:
     coords, stamps, speed, course = [], [], [], []
     for ft in features:
         geom, props = ft.get("geometry") or {}, ft.get("properties") or {}
+        if not isinstance(geom, dict) or not isinstance(props, dict):
+            raise GpsFormatError("a GeoJSON Feature's geometry and properties must be objects")
         if geom.get("type") == "LineString":
             times = props.get("coordTimes", props.get("times"))
-            if not isinstance(times, list) or len(times) != len(geom.get("coordinates", [])):
+            vertices = geom.get("coordinates")
+            if (
+                not isinstance(vertices, list)
+                or not isinstance(times, list)
+                or len(times) != len(vertices)
+            ):
                 raise GpsFormatError(
                     "a GeoJSON LineString needs properties.coordTimes (or times), one time "
                     "per vertex"
@@ -237,6 +257,6 @@ def parse_track(text: str, start: datetime | None = None) -> GpsTrack:
 def read_track(path: Path, start: datetime | None = None) -> GpsTrack:
     try:
         text = Path(path).read_text()
-    except UnicodeDecodeError:
-        raise GpsFormatError(f"{path} is not a text file") from None
+    except UnicodeDecodeError:  # the message names no server path
+        raise GpsFormatError("the GPS track is not UTF-8 text") from None
     return parse_track(text, start)

@@ -23,8 +23,9 @@ WEB_AND_DB = {
     "mapping_service",
 }
 FORBIDDEN = {
-    "geometry": {"torch", "cv2", "av", "calibration", "model", "sim"} | WEB_AND_DB,
+    "geometry": {"torch", "cv2", "av", "calibration", "fusion", "model", "sim"} | WEB_AND_DB,
     "calibration": {"torch", "model", "sim"} | WEB_AND_DB,
+    "fusion": {"torch", "cv2", "model", "sim", "calibration"} | WEB_AND_DB,
     "model": {"sim", "calibration"} | WEB_AND_DB,
     "sim": {"torch", "model", "calibration"} | WEB_AND_DB,
 }

@@ -9,6 +9,7 @@ from prometheus_client import CollectorRegistry
 from mapping_service.api.deps import ServiceState
 from mapping_service.api.errors import install_error_handlers
 from mapping_service.api.rate_limits import Limits, counters_for
+from mapping_service.api.request_limits import HeaderLimit
 from mapping_service.api.routes.admin import router as admin
 from mapping_service.api.routes.contributors import router as contributors
 from mapping_service.api.routes.health import router as health
@@ -17,7 +18,7 @@ from mapping_service.api.routes.segment_views import router as segment_views
 from mapping_service.api.routes.segments import router as segments
 from mapping_service.api.routes.web import mount_page
 from mapping_service.api.upload_pacer import UploadPacer
-from mapping_service.core.blob_store import LocalBlobStore
+from mapping_service.core.blob_store import blob_store_for
 from mapping_service.core.database import engine_for, session_factory
 from mapping_service.core.metrics import RequestMetrics, ServiceCollector
 from mapping_service.core.queue import QUEUES, CeleryDispatcher, Dispatcher, make_celery
@@ -41,7 +42,7 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
         settings.key_daily_upload_bytes,
     )
     app.state.lanemap = ServiceState(
-        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher, limits,
+        settings, session_factory(engine), blob_store_for(settings), dispatcher, limits,
         UploadPacer(settings.upload_bytes_per_s),
     )  # fmt: skip
     install_error_handlers(app)
@@ -50,6 +51,7 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
     registry.register(ServiceCollector(app.state.lanemap, QUEUES))
     app.state.metrics = registry
     app.add_middleware(RequestMetrics, registry=registry)
+    app.add_middleware(HeaderLimit)  # outermost: before anything reads the request
     for router in (segment_views, segments, map_router, contributors, admin, health):
         app.include_router(router)
     mount_page(app)

@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from mapping_service.api.rate_limits import Limits
 from mapping_service.api.upload_pacer import UploadPacer
-from mapping_service.core.blob_store import LocalBlobStore
+from mapping_service.core.blob_store import BlobStore
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import Dispatcher
 from mapping_service.core.settings import Settings
@@ -22,7 +22,7 @@ from mapping_service.core.settings import Settings
 class ServiceState:
     settings: Settings
     sessions: sessionmaker[Session]
-    store: LocalBlobStore
+    store: BlobStore
     dispatcher: Dispatcher
     limits: Limits
     pacer: UploadPacer

@@ -5,8 +5,9 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, field_validator
 
+from mapping_service.core.names import unprintable
 from mapping_service.segments.status import Status
 
 
@@ -105,6 +106,13 @@ class KeyRequest(BaseModel):
     scopes: list[Literal["upload", "read", "admin"]] = Field(
         ["upload", "read"], min_length=1, description="what the key may do"
     )
+
+    @field_validator("name")
+    @classmethod
+    def printable(cls, name: str) -> str:
+        if problem := unprintable(name):
+            raise ValueError(problem)
+        return name
 
 
 class NewKey(BaseModel):

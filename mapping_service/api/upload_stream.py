@@ -6,26 +6,25 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator, Callable
-from dataclasses import dataclass, field
 
 from python_multipart.exceptions import MultipartParseError
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from mapping_service.core.blob_store import BlobStore, BlobWriter, StoredBlob
+from mapping_service.core.blob_store import BlobStore, BlobWriter, Hold, StoredBlob
+from mapping_service.core.errors import ApiError
+from mapping_service.segments.service import ReceivedUpload
 from mapping_service.segments.upload_checks import UploadRejectedError
 
 FILE_FIELDS = ("video", "gps")
 TEXT_FIELDS = ("device_id", "recorded_at")
 MAX_TEXT_BYTES = 1024
+#: RFC 2046: a boundary has 1 to 70 characters.
+MAX_BOUNDARY = 70
+#: What may follow the closing boundary (an epilogue, ignored).
+MAX_EPILOGUE_BYTES = 64 * 1024
 #: A part's headers, all together, and how many a part may have.
 MAX_HEADER_BYTES = 8192
 MAX_HEADERS = 16
-
-
-@dataclass
-class ReceivedUpload:
-    blobs: dict[str, StoredBlob] = field(default_factory=dict)
-    fields: dict[str, str] = field(default_factory=dict)
 
 
 class _Receiver:
@@ -44,6 +43,8 @@ class _Receiver:
         self._writer: BlobWriter | None = None
         self._text: bytearray | None = None
         self.open_part = False  # a part begun and not ended
+        self.ended = False  # the closing boundary was read
+        self.epilogue = 0  # bytes received after it (a little is allowed, as RFC 2046 says)
 
     def callbacks(self) -> dict:
         return {
@@ -54,6 +55,7 @@ class _Receiver:
             "on_headers_finished": self.headers_finished,
             "on_part_data": self.part_data,
             "on_part_end": self.part_end,
+            "on_end": self.end,
         }
 
     def _add(self, attr: str, data: bytes) -> None:
@@ -61,6 +63,9 @@ class _Receiver:
         if len(value) > MAX_HEADER_BYTES:
             raise UploadRejectedError("body", f"a part's header is over {MAX_HEADER_BYTES} bytes")
         setattr(self, attr, value)
+
+    def end(self) -> None:
+        self.ended = True
 
     def part_begin(self) -> None:
         self.open_part = True
@@ -111,26 +116,37 @@ async def receive_upload(
     body: AsyncIterator[bytes],
     store: BlobStore,
     limits: dict[str, int],
+    hold: Hold,
     discard: Callable[[StoredBlob], None],
 ) -> ReceivedUpload:
-    """Parses the body. On any error the blob being written is removed and ``discard`` is
-    given each blob already committed (which another segment may share)."""
+    """Parses the body. Each blob is held (``hold``) before it appears under its key. On any
+    error the blob being written is removed and ``discard`` is given each blob already
+    committed (which another segment or upload may share)."""
     kind, params = parse_options_header(content_type or "")
     if kind != b"multipart/form-data" or b"boundary" not in params:
         raise UploadRejectedError(
             "body", "send multipart/form-data with the parts video, gps (and optionally "
             "device_id, recorded_at)"
         )  # fmt: skip
+    if not 0 < len(params[b"boundary"]) <= MAX_BOUNDARY:
+        raise ApiError(400, f"a multipart boundary has 1 to {MAX_BOUNDARY} characters", "body")
     receiver = _Receiver(store, limits)
     parser = MultipartParser(params[b"boundary"], receiver.callbacks())
     try:
         async for chunk in body:
+            if receiver.ended:
+                receiver.epilogue += len(chunk)
+                if receiver.epilogue > MAX_EPILOGUE_BYTES:
+                    raise UploadRejectedError(
+                        "body", f"more than {MAX_EPILOGUE_BYTES} bytes after the closing boundary"
+                    )
+                continue
             parser.write(chunk)
         parser.finalize()
         if receiver.open_part:
             raise MultipartParseError("it ends in the middle of a part")
         for name, writer in receiver.finished:
-            receiver.upload.blobs[name] = await asyncio.to_thread(writer.commit)
+            receiver.upload.blobs[name] = await asyncio.to_thread(writer.commit, hold)
     except MultipartParseError as err:
         _clean(receiver, discard)
         raise UploadRejectedError("body", f"the multipart body is malformed ({err})") from None

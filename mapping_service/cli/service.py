@@ -38,6 +38,9 @@ def _serve(args: argparse.Namespace) -> int:
     from mapping_service.core.migrations import upgrade
 
     upgrade(settings.resolved_database_url)
+    # Alone on its data, the embedded service removes every upload's leftovers at start; API
+    # processes that share it with others only those untouched for an hour.
+    _sweep(settings, older_than_s=3600.0 if args.no_workers else 0.0)
     if args.no_workers:
         import uvicorn
 
@@ -63,6 +66,20 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(settings, older_than_s: float) -> None:
+    """What uploads that died mid-way left: temporary files, and holds on blobs."""
+    from mapping_service.core.blob_store import LocalBlobStore
+    from mapping_service.core.database import engine_for, session_factory
+    from mapping_service.segments.blob_refs import sweep_stale_holds
+
+    store = LocalBlobStore(settings.blob_dir)
+    parts = store.sweep_partial(older_than_s)
+    blobs = sweep_stale_holds(session_factory(engine_for(settings.resolved_database_url)), store)
+    if parts or blobs:
+        print(f"lanemap: removed {parts} unfinished upload file(s) and {blobs} blob(s) "
+              "that no upload holds any more", file=sys.stderr)  # fmt: skip
+
+
 def _worker(args: argparse.Namespace) -> int:
     settings = _configure(args)
     from mapping_service.workers.runner import run_worker
@@ -83,7 +100,7 @@ def _migrate(args: argparse.Namespace) -> int:
 
 def _keys_create(args: argparse.Namespace) -> int:
     settings = _configure(args)
-    from mapping_service.contributors.keys import ScopeError, create_key
+    from mapping_service.contributors.keys import KeyNameError, ScopeError, create_key
     from mapping_service.core.database import engine_for, session_factory, unit_of_work
     from mapping_service.core.migrations import upgrade
 
@@ -91,7 +108,7 @@ def _keys_create(args: argparse.Namespace) -> int:
     try:
         with unit_of_work(session_factory(engine_for(settings.resolved_database_url))) as s:
             new = create_key(s, args.name, args.scopes)
-    except ScopeError as err:
+    except (KeyNameError, ScopeError) as err:
         print(f"lanemap: {err}", file=sys.stderr)
         return 2
     print(f"API key for contributor {new.contributor_id} ({new.name}, {args.scopes}); shown once:")
@@ -123,18 +140,19 @@ def _forget(args: argparse.Namespace) -> int:
     """An operator deletes a contributor's data (as ``DELETE /contributors/me/data`` does)."""
     settings = _configure(args)
     from mapping_service.contributors.data import finish, forget_contributor
-    from mapping_service.core.blob_store import LocalBlobStore
+    from mapping_service.core.blob_store import blob_store_for
     from mapping_service.core.database import engine_for, session_factory
     from mapping_service.core.queue import CeleryDispatcher, make_celery
     from mapping_service.core.tables import Contributor
 
-    with session_factory(engine_for(settings.resolved_database_url))() as s:
+    sessions = session_factory(engine_for(settings.resolved_database_url))
+    with sessions() as s:
         if s.get(Contributor, args.contributor_id) is None:
             print(f"lanemap: no contributor {args.contributor_id}", file=sys.stderr)
             return 2
         done = forget_contributor(s, args.contributor_id)
         s.commit()
-    finish(done, LocalBlobStore(settings.blob_dir), CeleryDispatcher(make_celery(settings)))
+    finish(done, sessions, blob_store_for(settings), CeleryDispatcher(make_celery(settings)))
     print(
         f"deleted {done.segments} segments, {done.observations} observations and "
         f"{done.map_lanes} map lanes; {len(done.refuse_from)} areas queued to be fused again"

@@ -9,9 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sqlalchemy import delete, select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 
 from mapping_service.core.blob_store import BlobStore
+from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import REFUSE_TASK
 from mapping_service.core.tables import (
     Calibration,
@@ -22,7 +23,7 @@ from mapping_service.core.tables import (
     utcnow,
 )
 from mapping_service.map import fusion_repository as fusion_repo
-from mapping_service.segments import repository as repo
+from mapping_service.segments import blob_refs
 from mapping_service.segments.status import Status
 
 
@@ -70,7 +71,7 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
         s.content_sha256 = f"deleted-{s.id}"  # the same video uploaded again is new
         s.min_lon = s.min_lat = s.max_lon = s.max_lat = s.path = None
     session.flush()
-    blobs = sorted(k for k in keys if k and not repo.blob_in_use(session, k))
+    blobs = sorted(k for k in keys if k)
     seeds, covered = [], set()
     for n in sorted(neighbours, key=lambda s: s.id):
         if n.id not in covered:
@@ -79,9 +80,11 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, seeds, blobs)
 
 
-def finish(forgotten: Forgotten, store: BlobStore, dispatcher) -> None:
-    """After the commit: the blobs deleted and the areas queued for fusion."""
-    for key in forgotten.blobs:
-        store.delete(key)
+def finish(forgotten: Forgotten, sessions: sessionmaker[Session], store: BlobStore, dispatcher):
+    """After the commit: the blobs nothing else refers to or holds deleted, and the areas
+    queued for fusion."""
+    with unit_of_work(sessions) as session:
+        for key in forgotten.blobs:
+            blob_refs.discard(session, store, key)
     for seg_id in forgotten.refuse_from:
         dispatcher.send(REFUSE_TASK, seg_id)

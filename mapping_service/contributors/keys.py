@@ -12,12 +12,20 @@ from dataclasses import dataclass
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from mapping_service.core.names import unprintable
 from mapping_service.core.tables import Contributor, utcnow
 
 #: What a key may do. ``upload``: send segments and see and delete one's own; ``read``: the
 #: map, where it needs a key; ``admin``: everything, anyone's segments and raw data, and keys.
 SCOPES = ("upload", "read", "admin")
 DEFAULT_SCOPES = ("upload", "read")
+
+
+MAX_NAME = 200
+
+
+class KeyNameError(ValueError):
+    """A key's name must be 1 to 200 printable characters."""
 
 
 class ScopeError(ValueError):
@@ -54,6 +62,10 @@ def allows(row: Contributor, scope: str) -> bool:
 
 
 def create_key(session: Session, name: str, scopes=DEFAULT_SCOPES) -> NewKey:
+    if not 0 < len(name) <= MAX_NAME:
+        raise KeyNameError(f"a key's name has 1 to {MAX_NAME} characters")
+    if problem := unprintable(name):
+        raise KeyNameError(f"the key's name {problem}")
     prefix = secrets.token_hex(6)
     key = f"lm_{prefix}_{secrets.token_urlsafe(32)}"
     row = Contributor(

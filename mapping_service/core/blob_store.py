@@ -1,5 +1,6 @@
 """Where uploaded videos and GPS tracks live: a ``BlobStore`` interface and its local-disk
-implementation (the embedded default; an S3-compatible one serves production).
+implementation (the embedded default; ``s3_store`` is the S3-compatible one, for workers on
+several machines).
 
 An upload is streamed in chunks into a temporary file while it is hashed (SHA-256) and
 counted, so no upload is ever whole in memory; past the size limit the write stops and
@@ -15,11 +16,15 @@ import hashlib
 import os
 import queue
 import threading
+import time
 import uuid
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
+
+if TYPE_CHECKING:
+    from mapping_service.core.settings import Settings
 
 
 class BlobTooLargeError(ValueError):
@@ -51,12 +56,18 @@ class StoredBlob:
     sha256: str
 
 
+#: Called with a blob's key once its content is hashed and before it appears under that key:
+#: the caller records that its upload holds the blob, so that a concurrent refusal of the same
+#: bytes does not delete it (``segments.blob_refs``).
+Hold = Callable[[str], None]
+
+
 class BlobWriter(Protocol):
     """One blob being written: ``write`` chunks, then ``commit`` (or ``abort``)."""
 
     def write(self, chunk: bytes) -> None: ...
 
-    def commit(self) -> StoredBlob: ...
+    def commit(self, hold: Hold | None = None) -> StoredBlob: ...
 
     def abort(self) -> None: ...
 
@@ -64,7 +75,9 @@ class BlobWriter(Protocol):
 class BlobStore(Protocol):
     def writer(self, max_bytes: int | None = None) -> BlobWriter: ...
 
-    def put(self, chunks: Iterable[bytes], max_bytes: int | None = None) -> StoredBlob: ...
+    def put(
+        self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
+    ) -> StoredBlob: ...
 
     def local_path(self, key: str) -> Path: ...
 
@@ -120,7 +133,7 @@ class LocalBlobWriter:
             self.queue.put(None)
             self.thread.join()
 
-    def commit(self) -> StoredBlob:
+    def commit(self, hold: Hold | None = None) -> StoredBlob:
         try:
             self._stop()
             if self.error is not None:
@@ -135,6 +148,8 @@ class LocalBlobWriter:
             key = f"sha256/{hexdigest}"
             final = self.store.local_path(key)
             final.parent.mkdir(parents=True, exist_ok=True)
+            if hold is not None:
+                hold(key)
             os.replace(self.tmp, final)  # atomic; the same content lands on the same name
             return StoredBlob(key, self.size, hexdigest)
         finally:
@@ -158,7 +173,9 @@ class LocalBlobStore:
     def writer(self, max_bytes: int | None = None) -> LocalBlobWriter:
         return LocalBlobWriter(self, max_bytes)
 
-    def put(self, chunks: Iterable[bytes], max_bytes: int | None = None) -> StoredBlob:
+    def put(
+        self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
+    ) -> StoredBlob:
         w = self.writer(max_bytes)
         try:
             for chunk in chunks:
@@ -166,7 +183,7 @@ class LocalBlobStore:
         except BaseException:
             w.abort()
             raise
-        return w.commit()
+        return w.commit(hold)
 
     def local_path(self, key: str) -> Path:
         kind, _, digest = key.partition("/")
@@ -181,5 +198,35 @@ class LocalBlobStore:
     def exists(self, key: str) -> bool:
         return self.local_path(key).is_file()
 
+    def sweep_partial(self, older_than_s: float) -> int:
+        """Removes the temporary files of uploads that died mid-way (a SIGKILL, a power cut):
+        those not written to for ``older_than_s``. Returns how many."""
+        cutoff, removed = time.time() - older_than_s, 0
+        for part in (self.root / "tmp").glob("*.part"):
+            with contextlib.suppress(FileNotFoundError):  # finished meanwhile
+                if part.stat().st_mtime <= cutoff:
+                    part.unlink()
+                    removed += 1
+        return removed
+
     def delete(self, key: str) -> None:
         self.local_path(key).unlink(missing_ok=True)
+
+
+def blob_store_for(settings: Settings) -> BlobStore:
+    """The configured store: ``LocalBlobStore`` under ``blob_dir``, or ``S3BlobStore`` on the
+    configured bucket (created if missing), cached under ``data_dir/blob-cache``."""
+    if settings.blob_store == "local":
+        return LocalBlobStore(settings.blob_dir)
+    from mapping_service.core.s3_store import S3BlobStore  # boto3 only where it is used
+
+    store = S3BlobStore(
+        settings.s3_bucket,
+        settings.s3_endpoint_url,
+        settings.s3_region,
+        settings.s3_access_key_id,
+        settings.s3_secret_access_key,
+        cache_dir=settings.data_dir / "blob-cache",
+    )
+    store.ensure_bucket()
+    return store

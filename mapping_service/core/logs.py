@@ -31,6 +31,17 @@ class SegmentFilter(logging.Filter):
         return True
 
 
+class NoQueryFilter(logging.Filter):
+    """The access log's path without its query string: a key sent as ``?api_key=`` (refused,
+    but sent all the same) or any other secret a client puts in a URL is never written."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        args = record.args
+        if isinstance(args, tuple) and len(args) >= 3 and isinstance(args[2], str):
+            record.args = (*args[:2], args[2].split("?", 1)[0], *args[3:])
+        return True
+
+
 class JsonFormatter(logging.Formatter):
     def format(self, record: logging.LogRecord) -> str:
         line = {
@@ -54,7 +65,7 @@ def logging_config(fmt: str = "json", level: str = "INFO") -> dict:
     return {
         "version": 1,
         "disable_existing_loggers": False,
-        "filters": {"segment": {"()": SegmentFilter}},
+        "filters": {"segment": {"()": SegmentFilter}, "no_query": {"()": NoQueryFilter}},
         "formatters": {"line": {"()": JsonFormatter} if fmt == "json" else text},
         "handlers": {
             "stderr": {
@@ -66,8 +77,9 @@ def logging_config(fmt: str = "json", level: str = "INFO") -> dict:
         },
         "root": {"handlers": ["stderr"], "level": level},
         "loggers": {
-            name: {"handlers": [], "propagate": True}
-            for name in ("uvicorn", "uvicorn.error", "uvicorn.access")
+            "uvicorn": {"handlers": [], "propagate": True},
+            "uvicorn.error": {"handlers": [], "propagate": True},
+            "uvicorn.access": {"handlers": [], "propagate": True, "filters": ["no_query"]},
         },
     }
 

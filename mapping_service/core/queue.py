@@ -11,6 +11,7 @@ from typing import Protocol
 
 from celery import Celery
 from kombu import Queue
+from sqlalchemy import create_engine, inspect, text
 
 from mapping_service.core.settings import Settings
 
@@ -63,3 +64,24 @@ def make_celery(settings: Settings) -> Celery:
         app.conf.broker_transport_options = {"visibility_timeout": 4 * 3600}
     app.conf.imports = ("mapping_service.workers.tasks",)
     return app
+
+
+def forget_delivered(broker_url: str) -> int:
+    """The embedded broker (kombu's SQLAlchemy transport) keeps every delivered message, acked
+    or not, as an invisible row, and never gives an unacknowledged one back. At the start of
+    the embedded service, when no worker runs, those rows are dropped (their segments are
+    re-enqueued from the database, the source of truth); returns how many. Other brokers
+    redeliver by themselves: nothing is done."""
+    if not broker_url.startswith("sqla+"):
+        return 0
+    engine = create_engine(broker_url.removeprefix("sqla+"))
+    try:
+        with engine.begin() as conn:
+            if not inspect(conn).has_table("kombu_message"):
+                return 0
+            gone = conn.execute(
+                text("DELETE FROM kombu_message WHERE visible = :no"), {"no": False}
+            )
+            return gone.rowcount or 0
+    finally:
+        engine.dispose()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -74,6 +75,16 @@ class Settings(BaseSettings):
     #: Where request and byte counts are kept so that every API process sees them: a Redis
     #: URL; default the broker when it is Redis, else the API process's memory (embedded).
     limits_url: str | None = None
+    #: Where blobs live: ``local`` (files under data_dir, one machine) or ``s3`` (a bucket of
+    #: an S3-compatible store, e.g. MinIO; blobs are then cached under data_dir/blob-cache).
+    blob_store: Literal["local", "s3"] = "local"
+    #: The S3 endpoint (MinIO: ``http://minio:9000``); AWS's own when unset.
+    s3_endpoint_url: str | None = None
+    s3_bucket: str = "lanemap"
+    s3_region: str = "us-east-1"
+    #: The store's credentials; boto3's usual sources (environment, profile) when unset.
+    s3_access_key_id: str | None = None
+    s3_secret_access_key: str | None = None
 
     @property
     def resolved_limits_url(self) -> str:

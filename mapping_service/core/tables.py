@@ -208,3 +208,15 @@ class TraversalLineRow(Base):
     n_detections: Mapped[int] = mapped_column(Integer)
     coordinates: Mapped[str] = mapped_column(Text)  # GeoJSON [[lon, lat, h], ...]
     support: Mapped[str] = mapped_column(Text)  # JSON list, one weight per point
+
+
+class BlobHold(Base):
+    """A blob that an upload (or a stage writing drawn frames) has stored and not yet handed
+    to a row: content-addressed blobs are shared, so a refused upload must not delete bytes
+    that another upload in flight holds (``segments.blob_refs``)."""
+
+    __tablename__ = "blob_holds"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    holder: Mapped[str] = mapped_column(String(64), index=True)
+    blob_key: Mapped[str] = mapped_column(String(100), index=True)
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)

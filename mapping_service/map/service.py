@@ -9,6 +9,7 @@ import json
 from mapping_service.core.errors import ApiError
 from mapping_service.map.repository import BBox
 
+MAX_CURSOR = 2**63 - 1
 BBOX_FORMAT = "bbox=min_lon,min_lat,max_lon,max_lat in degrees (WGS84), e.g. 5.10,52.08,5.12,52.09"
 
 
@@ -48,7 +49,8 @@ def parse_bbox(text: str | None, max_area_deg2: float) -> BBox:
 def parse_cursor(text: str | None) -> int:
     if text is None:
         return 0
-    if not text.isdigit():
+    # A lane id: a 64-bit integer at most (longer digit strings overflow the database's).
+    if not (text.isascii() and text.isdigit()) or len(text) > 19 or int(text) > MAX_CURSOR:
         raise ApiError(400, "next must be the value of a previous page's next link", "next")
     return int(text)
 

@@ -35,17 +35,21 @@ SELECT ST_AsMVT(rows, '{LAYER}', {EXTENT}, 'geom', 'fid') FROM rows WHERE geom I
 
 
 class TileOutOfRangeError(ValueError):
-    pass
+    def __init__(self, message: str, field: str):
+        super().__init__(message)
+        self.field = field  # the path parameter at fault: z, x or y
 
 
 def check_tile(z: int, x: int, y: int) -> None:
     if not MIN_ZOOM <= z <= MAX_ZOOM:
         raise TileOutOfRangeError(
             f"tiles are served at zoom {MIN_ZOOM} to {MAX_ZOOM} (lanes are too small to draw "
-            f"further out; use /map/lanes for a box)"
+            f"further out; use /map/lanes for a box)",
+            "z",
         )
-    if not (0 <= x < 2**z and 0 <= y < 2**z):
-        raise TileOutOfRangeError(f"at zoom {z}, x and y run from 0 to {2**z - 1}")
+    for name, value in (("x", x), ("y", y)):
+        if not 0 <= value < 2**z:
+            raise TileOutOfRangeError(f"at zoom {z}, x and y run from 0 to {2**z - 1}", name)
 
 
 def lanes_tile(session: Session, z: int, x: int, y: int) -> bytes:

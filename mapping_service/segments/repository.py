@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from datetime import datetime
 
-from sqlalchemy import delete, func, or_, select, update
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
 
 from calibration.segment_calibration import Verdict
@@ -39,18 +39,6 @@ def find_by_idempotency_key(session: Session, contributor_id: int, key: str) -> 
             Segment.contributor_id == contributor_id, Segment.idempotency_key == key
         )
     )
-
-
-def blob_in_use(session: Session, key: str) -> bool:
-    n = session.scalar(
-        select(func.count())
-        .select_from(Segment)
-        .where(or_(Segment.video_key == key, Segment.gps_key == key))
-    )
-    frames = session.scalar(
-        select(func.count()).select_from(SegmentFrame).where(SegmentFrame.blob_key == key)
-    )
-    return bool(n or frames)
 
 
 def of_contributor(

@@ -6,25 +6,35 @@ row behind."""
 from __future__ import annotations
 
 import hashlib
-import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 
-from mapping_service.api.upload_stream import ReceivedUpload
-from mapping_service.core.blob_store import BlobStore
+from mapping_service.core.blob_store import BlobStore, StoredBlob
+from mapping_service.core.database import unit_of_work
 from mapping_service.core.settings import PIPELINE_VERSION
 from mapping_service.core.tables import Segment
+from mapping_service.segments import blob_refs
 from mapping_service.segments import repository as repo
 from mapping_service.segments.status import Status
 from mapping_service.segments.upload_checks import (
     UploadRejectedError,
+    VideoInfo,
     VideoLimits,
+    check_text_field,
     check_track,
     probe_video,
 )
+
+
+@dataclass
+class ReceivedUpload:
+    """An upload's parts as received: its blobs (stored, not yet referred to) and fields."""
+
+    blobs: dict[str, StoredBlob] = field(default_factory=dict)
+    fields: dict[str, str] = field(default_factory=dict)
 
 
 class IdempotencyConflictError(ValueError):
@@ -37,13 +47,6 @@ class Accepted:
     duplicate: bool
 
 
-def discard_blob(session: Session, store: BlobStore, key: str) -> None:
-    """Removes a blob (of a refused upload, a replaced drawn frame) unless a segment holds
-    the same bytes."""
-    if not repo.blob_in_use(session, key):
-        store.delete(key)
-
-
 def _recorded_at(text: str | None) -> datetime | None:
     if not text:
         return None
@@ -53,34 +56,65 @@ def _recorded_at(text: str | None) -> datetime | None:
         raise UploadRejectedError(
             "recorded_at", f"{text!r} is not an ISO 8601 time, e.g. 2026-05-01T08:30:00Z"
         ) from None
-    return when if when.tzinfo else when.replace(tzinfo=UTC)
-
-
-def accept_upload(
-    session: Session,
-    store: BlobStore,
-    contributor_id: int,
-    upload: ReceivedUpload,
-    idempotency_key: str | None,
-    limits: VideoLimits | None = None,
-) -> Accepted:
-    """Checks an upload whose blobs are stored, and records it as a segment (not committed).
-    Raises ``UploadRejectedError`` or ``IdempotencyConflictError`` after discarding the blobs."""
+    when = when if when.tzinfo else when.replace(tzinfo=UTC)
     try:
-        return _accept(session, store, contributor_id, upload, idempotency_key, limits)
-    except (UploadRejectedError, IdempotencyConflictError):
-        session.rollback()
-        for blob in upload.blobs.values():
-            discard_blob(session, store, blob.key)
-        raise
+        return when.astimezone(UTC)
+    except OverflowError:  # 0001-01-01T00:00:00+14:00 lies before the calendar's first day
+        raise UploadRejectedError("recorded_at", f"{text!r} is outside the calendar") from None
 
 
-def _accept(session, store, contributor_id, upload, idempotency_key, limits) -> Accepted:
+@dataclass(frozen=True)
+class CheckedUpload:
+    video: StoredBlob
+    gps: StoredBlob
+    content_sha256: str  # of the video's and the track's hashes: one upload, one segment
+    recorded_at: datetime | None
+    info: VideoInfo
+
+
+def check_upload(store: BlobStore, upload: ReceivedUpload, limits: VideoLimits | None):
+    """Everything an upload must pass that needs no database: run before any transaction,
+    so that probing a video or parsing a long track holds no lock."""
     for name in ("video", "gps"):
         if name not in upload.blobs:
             raise UploadRejectedError(name, "this part of the form is missing")
     video, gps = upload.blobs["video"], upload.blobs["gps"]
+    for name in ("device_id", "recorded_at"):
+        check_text_field(name, upload.fields.get(name))
+    recorded_at = _recorded_at(upload.fields.get("recorded_at"))
+    info = probe_video(store.local_path(video.key), limits)
+    check_track(store.local_path(gps.key), info, recorded_at)
     content = hashlib.sha256(f"{video.sha256}:{gps.sha256}".encode()).hexdigest()
+    return CheckedUpload(video, gps, content, recorded_at, info)
+
+
+def accept_upload(
+    sessions: sessionmaker[Session],
+    store: BlobStore,
+    contributor_id: int,
+    upload: ReceivedUpload,
+    idempotency_key: str | None,
+    holder: str,
+    limits: VideoLimits | None = None,
+) -> Accepted:
+    """Checks an upload whose blobs ``holder`` holds, and records it as a segment (committed,
+    its holds released with it). On any failure its blobs are discarded, each unless another
+    segment or upload has the same bytes, and the error is raised."""
+    try:
+        checked = check_upload(store, upload, limits)
+        with unit_of_work(sessions) as session:
+            accepted = _record(session, contributor_id, upload, checked, idempotency_key, holder)
+            blob_refs.release(session, holder)
+        return accepted
+    except BaseException:
+        with unit_of_work(sessions) as session:
+            for blob in upload.blobs.values():
+                blob_refs.discard(session, store, blob.key, holder)
+        raise
+
+
+def _record(session, contributor_id, upload, checked: CheckedUpload, idempotency_key, segment_id):
+    content = checked.content_sha256
     if idempotency_key:
         earlier = repo.find_by_idempotency_key(session, contributor_id, idempotency_key)
         if earlier is not None:
@@ -92,19 +126,17 @@ def _accept(session, store, contributor_id, upload, idempotency_key, limits) -> 
     earlier = repo.find_by_content(session, contributor_id, content)
     if earlier is not None:
         return Accepted(earlier, duplicate=True)
-    recorded_at = _recorded_at(upload.fields.get("recorded_at"))
-    info = probe_video(store.local_path(video.key), limits)
-    check_track(store.local_path(gps.key), info, recorded_at)
+    info = checked.info
     segment = Segment(
-        id=uuid.uuid4().hex,
+        id=segment_id,
         contributor_id=contributor_id,
         device_id=upload.fields.get("device_id") or None,
-        recorded_at=recorded_at,
+        recorded_at=checked.recorded_at,
         idempotency_key=idempotency_key or None,
         content_sha256=content,
-        video_key=video.key,
-        video_bytes=video.size,
-        gps_key=gps.key,
+        video_key=checked.video.key,
+        video_bytes=checked.video.size,
+        gps_key=checked.gps.key,
         frames=info.frames,
         fps=info.fps,
         width=info.width,
@@ -117,9 +149,9 @@ def _accept(session, store, contributor_id, upload, idempotency_key, limits) -> 
     )
     session.add(segment)
     try:
-        session.flush()
+        with session.begin_nested():
+            session.flush()
     except IntegrityError:  # the same upload, accepted by a concurrent request meanwhile
-        session.rollback()
         earlier = repo.find_by_content(session, contributor_id, content)
         if earlier is None:
             raise

@@ -18,6 +18,7 @@ import av
 
 from geometry.gps_files import GpsFormatError, read_track
 from geometry.gps_track import GpsTrack
+from mapping_service.core.names import unprintable
 
 MIN_FRAMES = 2
 #: Frames decoded at upload to show the stream decodes (the worker decodes the rest).
@@ -207,3 +208,8 @@ def check_track(path: Path, video: VideoInfo, start: datetime | None = None) -> 
             f"at least {MIN_OVERLAP:.0%} is needed",
         )
     return track
+
+
+def check_text_field(name: str, value: str | None) -> None:
+    if value is not None and (problem := unprintable(value)):
+        raise UploadRejectedError(name, problem)

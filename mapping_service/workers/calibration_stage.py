@@ -9,7 +9,6 @@ from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import LANES_TASK
 from mapping_service.core.settings import PIPELINE_VERSION
 from mapping_service.segments import repository as repo
-from mapping_service.segments.calibration_picture import pairs_json
 from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.camera_calibration import calibrate_frames
 from mapping_service.workers.context import WorkerContext
@@ -59,7 +58,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
             other = repo.device_calibration(s, contributor_id, device_id)
             if other is not None:
                 data = {**other.result, "camera_source": "device", "frames_total": n_frames}
-        data["pairs"] = pairs_json(diag, result.width)  # this segment's own, for its picture
+        data["pairs"] = diag.pairs_json(result.width)  # this segment's own, for its picture
         repo.save_calibration(s, segment_id, PIPELINE_VERSION, data)
         status = Status.CALIBRATED if data["fx"] is not None else Status.INSUFFICIENT_ROTATION
         error = None

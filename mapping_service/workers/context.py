@@ -11,7 +11,7 @@ from functools import lru_cache
 
 from sqlalchemy.orm import Session, sessionmaker
 
-from mapping_service.core.blob_store import LocalBlobStore
+from mapping_service.core.blob_store import BlobStore, blob_store_for
 from mapping_service.core.database import engine_for, session_factory, unit_of_work
 from mapping_service.core.queue import CeleryDispatcher, Dispatcher
 from mapping_service.core.settings import Settings, get_settings
@@ -25,7 +25,7 @@ PROGRESS_EVERY_S = 0.5
 class WorkerContext:
     settings: Settings
     sessions: sessionmaker[Session]
-    store: LocalBlobStore
+    store: BlobStore
     dispatcher: Dispatcher
     _models: dict = field(default_factory=dict)
     _last_progress: dict = field(default_factory=dict)
@@ -74,9 +74,7 @@ def build_detector(settings: Settings):
 
 def make_context(settings: Settings, dispatcher: Dispatcher) -> WorkerContext:
     engine = engine_for(settings.resolved_database_url)
-    return WorkerContext(
-        settings, session_factory(engine), LocalBlobStore(settings.blob_dir), dispatcher
-    )
+    return WorkerContext(settings, session_factory(engine), blob_store_for(settings), dispatcher)
 
 
 @lru_cache

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 
 from geometry.camera import project_with, projection_image_from_ego
-from mapping_service.core.blob_store import BlobStore
+from mapping_service.core.blob_store import BlobStore, Hold
 from mapping_service.core.tables import SegmentFrame
 from model.inference import DetectedLane
 
@@ -67,13 +67,15 @@ def store_frame(
     t_s: float,
     image_rgb: np.ndarray,
     lanes: int,
+    hold: Hold | None = None,
 ) -> SegmentFrame:
-    """The drawn frame as a JPEG blob, and its row (not yet added to a session)."""
+    """The drawn frame as a JPEG blob (held by ``hold`` until its row is committed), and its
+    row (not yet added to a session)."""
     bgr = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2BGR)
     ok, jpeg = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
     if not ok:
         raise ValueError(f"frame {frame_index} could not be encoded as JPEG")
-    blob = store.put([jpeg.tobytes()])
+    blob = store.put([jpeg.tobytes()], hold=hold)
     return SegmentFrame(
         segment_id=segment_id, frame_index=frame_index, t_s=t_s, lanes=lanes, blob_key=blob.key
     )

@@ -21,8 +21,8 @@ from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import FUSE_TASK
 from mapping_service.core.settings import PIPELINE_VERSION
 from mapping_service.core.tables import LaneObservation
+from mapping_service.segments import blob_refs
 from mapping_service.segments import repository as repo
-from mapping_service.segments.service import discard_blob
 from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.context import WorkerContext
 from mapping_service.workers.frame_previews import draw_lanes, pick_frames, store_frame
@@ -106,12 +106,17 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         for j, lane in enumerate(found[-1]):
             rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
         ctx.progress(segment_id, chain[c] + 1, n_frames)
-    drawn = []
+    drawn, holder = [], f"frames:{segment_id}"
+
+    def hold(key: str) -> None:
+        blob_refs.hold(ctx.sessions, holder, key)
+
     for i in pick_frames([len(f) for f in found]):
         c = detected[i]
         img = draw_lanes(frames[c], found[i], K, camera.T_cam_from_ego)
+        n = len(found[i])
         drawn.append(
-            store_frame(ctx.store, segment_id, int(chain[c]), chain[c] / fps, img, len(found[i]))
+            store_frame(ctx.store, segment_id, int(chain[c]), chain[c] / fps, img, n, hold)
         )
     with unit_of_work(ctx.sessions) as s:
         seg = repo.get(s, segment_id, lock=True)
@@ -122,9 +127,10 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
             repo.replace_observations(s, segment_id, PIPELINE_VERSION, rows, driven_path(world))
             stale = repo.replace_frames(s, segment_id, drawn)
             repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
+        blob_refs.release(s, holder)
     with unit_of_work(ctx.sessions) as s:  # the frames nothing holds any more
         for key in set(stale):
-            discard_blob(s, ctx.store, key)
+            blob_refs.discard(s, ctx.store, key)
     if ended is not None:
         return ended
     log.info("%d lane observations in %d detected frames", len(rows), len(detected))

@@ -51,10 +51,30 @@ def run_worker(
         stop.set()
 
 
+def recover_embedded() -> list[str]:
+    """At the embedded service's start nothing is running, so a segment in a non-final status
+    was cut off by the last stop (a SIGKILL leaves its task unacknowledged, and the embedded
+    broker never redelivers it): each is enqueued again now rather than after
+    ``stuck_after_s``. Returns their ids."""
+    from mapping_service.core.queue import forget_delivered
+    from mapping_service.workers.context import worker_context
+    from mapping_service.workers.tasks import reconcile
+
+    ctx = worker_context()
+    dropped = forget_delivered(ctx.settings.resolved_broker_url)
+    ids = reconcile(ctx, stuck_after_s=0)
+    if ids or dropped:
+        log.warning("at start: %d segment(s) enqueued again (%s); %d delivered message(s) "
+                    "dropped", len(ids), ", ".join(ids), dropped)  # fmt: skip
+    return ids
+
+
 def serve_embedded(app, host: str, port: int, queues: list[str], period_s: float) -> None:
-    """The API on a thread and a worker in the main thread (Celery wants the signals)."""
+    """The API on a thread and a worker in the main thread (Celery wants the signals); what
+    the last stop cut off is enqueued again first."""
     import uvicorn
 
+    recover_embedded()
     server = uvicorn.Server(
         uvicorn.Config(app, host=host, port=port, log_config=None, timeout_keep_alive=75)
     )

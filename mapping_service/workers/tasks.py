@@ -112,9 +112,11 @@ def _next_task(seg) -> str:
     return NEXT_TASK[Status(seg.status)]
 
 
-def reconcile(ctx: WorkerContext) -> list[str]:
-    """Re-enqueues each segment stuck in a non-final status; returns their ids."""
-    before = utcnow() - timedelta(seconds=ctx.settings.stuck_after_s)
+def reconcile(ctx: WorkerContext, stuck_after_s: float | None = None) -> list[str]:
+    """Re-enqueues each segment stuck in a non-final status (unchanged for ``stuck_after_s``,
+    default the setting's); returns their ids."""
+    wait = ctx.settings.stuck_after_s if stuck_after_s is None else stuck_after_s
+    before = utcnow() - timedelta(seconds=wait)
     with unit_of_work(ctx.sessions) as s:
         stuck = [(seg.id, _next_task(seg)) for seg in repo.stuck(s, list(NEXT_TASK), before)]
         for seg_id, _ in stuck:

@@ -30,7 +30,7 @@ async def delete_my_data(request: Request):
             contributor = require_contributor(request, session)
             done = forget_contributor(session, contributor.id)
             session.commit()
-        finish(done, st.store, st.dispatcher)
+        finish(done, st.sessions, st.store, st.dispatcher)
         return done
 
     done = await run_in_threadpool(forget)

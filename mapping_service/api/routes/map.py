@@ -22,6 +22,8 @@ from mapping_service.map.service import (
 )
 from mapping_service.map.tiles import TileOutOfRangeError, lanes_tile
 
+#: Far above any lane's count, and inside every database's integer.
+MAX_OBSERVATIONS = 2**31 - 1
 router = APIRouter(tags=["map"])
 DEFAULT_LIMIT = 100
 MVT = "application/vnd.mapbox-vector-tile"
@@ -43,7 +45,7 @@ async def map_lanes(
     limit: int = Query(DEFAULT_LIMIT, ge=1),
     next: str | None = Query(None, description="the cursor of a previous page's next link"),
     category: int | None = Query(None, ge=0, le=21, description="an OpenLane category"),
-    min_observations: int = Query(1, ge=1),
+    min_observations: int = Query(1, ge=1, le=MAX_OBSERVATIONS),
 ):
     st = state(request)
     box = parse_bbox(bbox, st.settings.max_bbox_area_deg2)
@@ -112,7 +114,7 @@ async def map_tile(request: Request, z: int, x: int, y: int):
     try:
         data = await run_in_threadpool(tile)
     except TileOutOfRangeError as err:
-        raise ApiError(400, str(err), "z") from None
+        raise ApiError(400, str(err), err.field) from None
     if not data:
         return Response(status_code=204)
     return Response(data, media_type=MVT)

@@ -10,6 +10,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
 from mapping_service.api.auth import require_contributor
+from mapping_service.api.calibration_picture import picture
 from mapping_service.api.deps import SessionDep, state
 from mapping_service.api.responses import GeoJSONResponse
 from mapping_service.api.routes.segments import ERRORS, own_segment, status_of
@@ -21,7 +22,6 @@ from mapping_service.api.schemas import (
 )
 from mapping_service.core.errors import ApiError
 from mapping_service.segments import repository as repo
-from mapping_service.segments.calibration_picture import picture
 
 router = APIRouter(tags=["segments"])
 MAX_PAGE = 200

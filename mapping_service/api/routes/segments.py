@@ -4,6 +4,7 @@ serialize; the rules are in ``segment_service``, the queries in ``segment_reposi
 from __future__ import annotations
 
 import logging
+import uuid
 
 from fastapi import APIRouter, Header, Request
 from fastapi.concurrency import run_in_threadpool
@@ -21,14 +22,16 @@ from mapping_service.api.schemas import (
     SegmentStatus,
     error_responses,
 )
-from mapping_service.api.upload_stream import ReceivedUpload, receive_upload
+from mapping_service.api.upload_stream import receive_upload
 from mapping_service.contributors.keys import allows
 from mapping_service.core.blob_store import BlobTooLargeError
+from mapping_service.core.database import unit_of_work
 from mapping_service.core.errors import ApiError
 from mapping_service.core.queue import CALIBRATE_TASK
 from mapping_service.map.service import collection_json
+from mapping_service.segments import blob_refs
 from mapping_service.segments import repository as repo
-from mapping_service.segments.service import Accepted, accept_upload, discard_blob
+from mapping_service.segments.service import Accepted, ReceivedUpload, accept_upload
 from mapping_service.segments.upload_checks import VideoLimits
 
 log = logging.getLogger(__name__)
@@ -38,11 +41,12 @@ UPLOAD_ERRORS = {**ERRORS, **error_responses(507)}
 MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
 
 
-def _accept(st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: str | None):
-    with st.sessions() as session:
-        limits = VideoLimits.of(st.settings)
-        accepted = accept_upload(session, st.store, contributor_id, upload, key, limits)
-        session.commit()  # before the job is queued, so the worker finds the row
+def _accept(
+    st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: str | None, holder: str
+):
+    limits = VideoLimits.of(st.settings)
+    # Committed before the job is queued, so the worker finds the row.
+    accepted = accept_upload(st.sessions, st.store, contributor_id, upload, key, holder, limits)
     if not accepted.duplicate:
         try:
             st.dispatcher.send(CALIBRATE_TASK, accepted.segment.id)
@@ -72,12 +76,17 @@ async def _counted(body, limits, key_id: str, every: int = 4 * 1024 * 1024):
     await run_in_threadpool(limits.upload_bytes, key_id, pending)
 
 
-def _discard(st: ServiceState):
-    def discard(blob):
-        with st.sessions() as session:
-            discard_blob(session, st.store, blob.key)
+def _holds(st: ServiceState, holder: str):
+    """The upload's hold on each blob it stores, and its discard of them if it fails."""
 
-    return discard
+    def hold(key: str) -> None:
+        blob_refs.hold(st.sessions, holder, key)
+
+    def discard(blob) -> None:
+        with unit_of_work(st.sessions) as session:
+            blob_refs.discard(session, st.store, blob.key, holder)
+
+    return hold, discard
 
 
 @router.post(
@@ -105,11 +114,13 @@ async def upload_segment(
         await run_in_threadpool(st.limits.upload_bytes, key_id, int(length))
     else:
         body = _counted(body, st.limits, key_id)
+    holder = uuid.uuid4().hex  # the segment's id, if it is accepted
+    hold, discard = _holds(st, holder)
     upload = await receive_upload(
-        request.headers.get("content-type", ""), body, st.store, limits, _discard(st)
+        request.headers.get("content-type", ""), body, st.store, limits, hold, discard
     )
     accepted: Accepted = await run_in_threadpool(
-        _accept, st, contributor_id, upload, idempotency_key
+        _accept, st, contributor_id, upload, idempotency_key, holder
     )
     seg = accepted.segment
     body = SegmentAccepted(

@@ -2,36 +2,19 @@
 against its focal length f̂, which pairs the fit used, the fitted focal length and the
 tolerance band round it (``calibration.focal_fit.band_coefficient``), in the video's pixels.
 
-The pairs are kept with the calibration (``pairs_json``, at the size the fit ran at);
+The pairs are kept with the calibration (``CalibrationDiagnostics.pairs_json``, at the size
+the fit ran at);
 ``picture`` scales them to the video."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from calibration.diagnostics import CalibrationDiagnostics
 from calibration.focal_fit import band_coefficient, turn_threshold
 from geometry.frame_pairs import REFERENCE_SPAN_S
 from mapping_service.api.schemas import BandPoint, CalibrationPicture, PairPoint
 
 BAND_SAMPLES = 48  # per side of r_z = 0
-
-
-def _number(x: float, digits: int) -> float | None:
-    return round(float(x), digits) if math.isfinite(x) else None
-
-
-def pairs_json(diag: CalibrationDiagnostics, fit_width: int) -> dict:
-    """What the picture needs of a fit, stored in the calibration's JSON as ``pairs``."""
-    return {
-        "fit_width": fit_width,
-        "span_s": diag.span_s,
-        "rz": [_number(r, 6) for r in diag.rz.tolist()],
-        "f_hat": [_number(f, 2) for f in diag.f_hat.tolist()],
-        "used": [bool(u) for u in diag.used.tolist()],
-    }
 
 
 def picture(segment_id: str, result: dict) -> CalibrationPicture:

@@ -1,5 +1,6 @@
-# LaneMap in production: PostGIS, Redis, a one-shot migration, the API and one worker per
-# queue group. Settings come from .env (see .env.example); blobs live on the shared volume.
+# LaneMap in production: PostGIS, Redis, MinIO (the blobs, S3's API), a one-shot migration, the
+# API and one worker per queue group. Settings come from .env (see .env.example, which must set
+# MINIO_ROOT_PASSWORD too); the shared volume holds each process's cache of blobs read.
 x-lanemap: &lanemap
   build: .
   image: lanemap:latest
@@ -8,6 +9,10 @@ x-lanemap: &lanemap
     LANEMAP_DATABASE_URL: postgresql://lanemap:${POSTGRES_PASSWORD}@postgis:5432/lanemap
     LANEMAP_BROKER_URL: redis://redis:6379/0
     LANEMAP_DATA_DIR: /data
+    LANEMAP_BLOB_STORE: s3
+    LANEMAP_S3_ENDPOINT_URL: http://minio:9000
+    LANEMAP_S3_ACCESS_KEY_ID: ${MINIO_ROOT_USER:-lanemap}
+    LANEMAP_S3_SECRET_ACCESS_KEY: ${MINIO_ROOT_PASSWORD:?set MINIO_ROOT_PASSWORD in .env}
   volumes:
     - blobs:/data
   restart: unless-stopped
@@ -41,6 +46,21 @@ services:
       retries: 20
     restart: unless-stopped
 
+  minio:
+    image: minio/minio
+    command: ["server", "/data"]
+    environment:
+      MINIO_ROOT_USER: ${MINIO_ROOT_USER:-lanemap}
+      MINIO_ROOT_PASSWORD: ${MINIO_ROOT_PASSWORD:?set MINIO_ROOT_PASSWORD in .env}
+    volumes:
+      - miniodata:/data
+    healthcheck:
+      test: ["CMD", "mc", "ready", "local"]
+      interval: 5s
+      timeout: 5s
+      retries: 20
+    restart: unless-stopped
+
   migrate:
     <<: *lanemap
     command: ["lanemap", "migrate"]
@@ -59,6 +79,8 @@ services:
         condition: service_completed_successfully
       redis:
         condition: service_healthy
+      minio:
+        condition: service_healthy
     healthcheck:
       test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/readyz', timeout=3)"]
       interval: 10s
@@ -74,6 +96,8 @@ services:
         condition: service_completed_successfully
       redis:
         condition: service_healthy
+      minio:
+        condition: service_healthy
 
   lane-worker:
     <<: *lanemap
@@ -84,8 +108,11 @@ services:
         condition: service_completed_successfully
       redis:
         condition: service_healthy
+      minio:
+        condition: service_healthy
 
 volumes:
   pgdata:
   redisdata:
+  miniodata:
   blobs:

@@ -8,8 +8,9 @@ in a 40 x 40 km square; built once and kept under benchmarks/.data) on each back
 the Alembic migrations, starts the API as its own process (``lanemap serve --no-workers``) and
 times random boxes of about 1 km and 5 km: the repository's SQL alone (executed and fetched)
 and the whole HTTP request (one page of at most 1000 lanes), each box once untimed first so
-both read a warm cache. Prints p50/p99 of each, their ratio, and the API's time per 100
-features returned.
+both read a warm cache. Prints the median number of features in the API's answer (one page,
+counted from the body of every box's answer), p50/p99 of each, their ratio, and the API's time
+per 100 of those features.
 """
 
 from __future__ import annotations
@@ -178,11 +179,11 @@ def measure(backend: str, url: str, queries: int, port: int) -> list[dict]:
         client = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
         for side in (1000.0, 5000.0):
             raw, full, counts = [], [], []
-            for i, b in enumerate(boxes(side, queries, seed=int(side))):
+            for b in boxes(side, queries, seed=int(side)):
                 with Session(engine) as s:
                     lanes_in_bbox(s, b, PAGE + 1)  # both timings below on a warm cache
                     t = time.perf_counter()
-                    found = lanes_in_bbox(s, b, PAGE + 1)
+                    lanes_in_bbox(s, b, PAGE + 1)
                     raw.append(time.perf_counter() - t)
                 bbox = f"{b.min_lon},{b.min_lat},{b.max_lon},{b.max_lat}"
                 t = time.perf_counter()
@@ -191,8 +192,7 @@ def measure(backend: str, url: str, queries: int, port: int) -> list[dict]:
                 body = r.read()
                 full.append(time.perf_counter() - t)
                 assert r.status == 200, body[:500]
-                n = len(json.loads(body)["features"]) if i < 5 else min(len(found), PAGE)
-                counts.append(n)
+                counts.append(len(json.loads(body)["features"]))  # the API's page, every box
             raw_ms, api_ms = np.array(raw) * 1e3, np.array(full) * 1e3
             feats = float(np.median(counts))
             rows.append({
@@ -220,7 +220,7 @@ def main() -> int:
         url = prepare(backend, args.lanes, args.postgres)
         table += measure(backend, url, args.queries, args.port)
     print(f"\n{args.lanes} stored lanes, {args.queries} random boxes per size, pages of {PAGE}\n")
-    print("| back end | box | features returned (median) | raw SQL p50 / p99 (ms) "
+    print("| back end | box | features in the API's answer (median) | raw SQL p50 / p99 (ms) "
           "| API p50 / p99 (ms) | API / raw (p50) | API ms per 100 features |")  # fmt: skip
     print("|---|---|---|---|---|---|---|")
     for r in table:

@@ -7,8 +7,10 @@ the embedded default (``lanemap serve``: API and an in-process worker, SQLite, l
 The segment (urban preset, 480x320) is recorded once under benchmarks/.data/pipeline. The
 script starts the service, uploads the segment over HTTP and follows its status every 0.1 s
 until it is mapped; each task's time is what the worker logged for it, and the rest of the
-wall time is spent in queues and hand-overs (including the 0.1 s polling). Prints the wall
-time and each stage's share, and how far the stored lane points lie from the world's true
+wall time is spent in queues and hand-overs (including the 0.1 s polling); the decoding
+within calibration and detection is what the worker logged for it ("decoded ... in N s": the
+child process that decodes, from its start to the frames handed back). Prints the wall time,
+each stage's share, and how far the stored lane points lie from the world's true
 lines (the whole chain: detection, camera, trajectory and GPS; before any fusion).
 """
 
@@ -39,6 +41,8 @@ STAGES = (
     "upload (request to 202)", "calibration.fit_segment", "lanes.detect_segment",
     "map.fuse_area", "queues and hand-overs",
 )  # fmt: skip
+#: The stages that decode the video, each in a child process (its time is within the stage's).
+DECODING = ("calibration.fit_segment", "lanes.detect_segment")
 
 
 def segment(seconds: float, fps: float) -> Path:
@@ -115,11 +119,7 @@ def run_once(folder: Path, port: int, gps: Path) -> tuple[dict[str, float], np.n
         client.close()
         server.terminate()
         server.wait(timeout=60)
-    took = {}
-    for line in (DATA / "serve.log").read_text(errors="replace").splitlines():
-        found = re.search(r"Task ([\w.]+)\[.*\] succeeded in ([\d.]+)s", line)
-        if found:
-            took[found[1]] = float(found[2])
+    took, decoded = task_times((DATA / "serve.log").read_text(errors="replace"))
     total = marks["mapped"] - marks["start"]
     stages = {
         "upload (request to 202)": marks["uploaded"] - marks["start"],
@@ -128,7 +128,34 @@ def run_once(folder: Path, port: int, gps: Path) -> tuple[dict[str, float], np.n
         "map.fuse_area": took["map.fuse_area"],
     }
     stages["queues and hand-overs"] = total - sum(stages.values())
+    for task in DECODING:  # part of its task's time, so apart from the stages' sum
+        stages[f"{task}: decoding"] = decoded.get(task, float("nan"))
     return stages, errors
+
+
+def task_times(log: str) -> tuple[dict[str, float], dict[str, float]]:
+    """Each task's time as Celery logs it ("Task <name>[<id>] succeeded in <s>s"), and the
+    seconds of its decoding: the worker's "decoded <n> frames of <w>x<h> in <s> s" lines
+    (``WorkerContext.decode``, the child's whole run), which the solo worker logs before the
+    line that ends the same task."""
+    took: dict[str, float] = {}
+    decoded: dict[str, float] = {}
+    pending = None
+    for line in log.splitlines():
+        found = re.search(r"decoded \d+ frames of \d+x\d+ in ([\d.]+) s", line)
+        if found:
+            pending = (pending or 0.0) + float(found[1])
+            continue
+        found = re.search(
+            r"Task ([\w.]+)\[[^\]]*\] (succeeded in ([\d.]+)s|raised|retry|rejected|failed)", line
+        )
+        if found:  # a task's end, whatever its outcome: what it decoded was its own
+            if found[3]:
+                took[found[1]] = float(found[3])
+                if pending is not None:
+                    decoded[found[1]] = pending
+            pending = None
+    return took, decoded
 
 
 def main() -> int:
@@ -147,12 +174,17 @@ def main() -> int:
     runs, errors = [r[0] for r in results], results[-1][1]
     med = {s: float(np.median([r[s] for r in runs])) for s in STAGES}
     total = sum(med.values())
+    decoding = {t: float(np.median([r[f"{t}: decoding"] for r in runs])) for t in DECODING}
     print(f"\n{args.seconds:g} s at {args.fps:g} fps (480x320), median of {args.runs} run(s)\n")
     print("| stage | seconds | share |")
     print("|---|---|---|")
     for s in STAGES:
         print(f"| {s} | {med[s]:.1f} | {med[s] / total:.0%} |")
-    print(f"| **upload to mapped** | **{total:.1f}** | 100% |")
+        if s in decoding:
+            d = decoding[s]
+            seconds, share = ("n/a", "") if np.isnan(d) else (f"{d:.1f}", f"{d / total:.0%}")
+            print(f"| of which decoding, in its child | {seconds} | {share} |")
+    print(f"| **upload to mapped** (target ≤ 180 s) | **{total:.1f}** | 100% |")
     q = np.percentile(errors, [50, 90])
     print(
         f"\nplacement: {len(errors)} stored lane points; distance to the nearest true line "

@@ -22,12 +22,13 @@ def test_the_services_and_their_healthchecks():
     assert set(services) == {
         "postgis",
         "redis",
+        "minio",
         "migrate",
         "api",
         "calibration-worker",
         "lane-worker",
     }
-    for name in ("postgis", "redis", "api"):
+    for name in ("postgis", "redis", "minio", "api"):
         assert services[name]["healthcheck"]["test"], name
     for name in ("api", "calibration-worker", "lane-worker"):
         assert (
@@ -36,6 +37,8 @@ def test_the_services_and_their_healthchecks():
         assert services[name]["env_file"] == ".env"
         assert services[name]["environment"]["LANEMAP_BROKER_URL"].startswith("redis://redis:")
         assert services[name]["environment"]["LANEMAP_DATABASE_URL"].startswith("postgresql://")
+        assert services[name]["depends_on"]["minio"]["condition"] == "service_healthy"
+        assert services[name]["environment"]["LANEMAP_BLOB_STORE"] == "s3"
     assert services["migrate"]["depends_on"]["postgis"]["condition"] == "service_healthy"
 
 

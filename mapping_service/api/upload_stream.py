@@ -22,6 +22,7 @@ MAX_TEXT_BYTES = 1024
 MAX_BOUNDARY = 70
 #: What may follow the closing boundary (an epilogue, ignored).
 MAX_EPILOGUE_BYTES = 64 * 1024
+FEED_BYTES = 64 * 1024
 #: A part's headers, all together, and how many a part may have.
 MAX_HEADER_BYTES = 8192
 MAX_HEADERS = 16
@@ -134,14 +135,17 @@ async def receive_upload(
     parser = MultipartParser(params[b"boundary"], receiver.callbacks())
     try:
         async for chunk in body:
-            if receiver.ended:
-                receiver.epilogue += len(chunk)
-                if receiver.epilogue > MAX_EPILOGUE_BYTES:
-                    raise UploadRejectedError(
-                        "body", f"more than {MAX_EPILOGUE_BYTES} bytes after the closing boundary"
-                    )
-                continue
-            parser.write(chunk)
+            # Fed in slices, so that what follows the closing boundary is counted (the
+            # parser drops it silently) to within one slice.
+            for at in range(0, len(chunk), FEED_BYTES):
+                if receiver.ended:
+                    receiver.epilogue += len(chunk) - at
+                    break
+                parser.write(chunk[at : at + FEED_BYTES])
+            if receiver.epilogue > MAX_EPILOGUE_BYTES:
+                raise UploadRejectedError(
+                    "body", f"more than {MAX_EPILOGUE_BYTES} bytes after the closing boundary"
+                )
         parser.finalize()
         if receiver.open_part:
             raise MultipartParseError("it ends in the middle of a part")

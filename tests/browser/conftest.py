@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import pytest
 
 from mapping_service.cli.http_client import LaneMapClient
+from tests.backends import missing
 from tests.service.live import LiveEnvironment, map_a_segment
 
 #: WebGL with no GPU: Chromium's software renderer, which it asks to be enabled by name.
@@ -23,7 +24,7 @@ PHONE = {"width": 390, "height": 844}
 def chromium_path() -> str:
     path = os.environ.get("LANEMAP_CHROMIUM") or shutil.which("chromium")
     if not path:
-        raise RuntimeError(
+        missing(
             "the browser tests need Chromium: apt-get install chromium (or set LANEMAP_CHROMIUM)"
         )
     return path

@@ -6,7 +6,6 @@ rolled back, the service's own commits becoming savepoints."""
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from mapping_service.core.migrations import upgrade
 from mapping_service.core.queue import CeleryDispatcher, make_celery
 from mapping_service.core.settings import Settings
 from mapping_service.workers.context import WorkerContext
+from tests.backends import env_or_fallback
 from tests.service.live import LiveEnvironment
 from tests.service.postgres import drop_database, fresh_database
 
@@ -30,11 +30,9 @@ FAKE_DETECTOR = "tests.service.fake_detector:FakeLaneDetector"
 
 @pytest.fixture(scope="session")
 def database_url(tmp_path_factory):
-    admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
-    if admin_url:
-        url = fresh_database(admin_url)
-    else:
-        url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'lanemap.sqlite'}"
+    sqlite = f"sqlite:///{tmp_path_factory.mktemp('db') / 'lanemap.sqlite'}"
+    admin_url = env_or_fallback("LANEMAP_TEST_DATABASE_URL", "")
+    url = fresh_database(admin_url) if admin_url else sqlite
     upgrade(url)
     yield url
     if admin_url:
@@ -51,8 +49,8 @@ def engine(database_url):
 
 @pytest.fixture
 def broker_url(tmp_path) -> str:
-    return (
-        os.environ.get("LANEMAP_TEST_BROKER_URL") or f"sqla+sqlite:///{tmp_path / 'broker.sqlite'}"
+    return env_or_fallback(
+        "LANEMAP_TEST_BROKER_URL", f"sqla+sqlite:///{tmp_path / 'broker.sqlite'}"
     )
 
 

@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+from tests.backends import env_or_fallback
 from tests.service.postgres import drop_database, fresh_database
 
 REPO = Path(__file__).resolve().parents[2]
@@ -30,7 +31,7 @@ class LiveEnvironment:
     the database and stops every process still running."""
 
     def __init__(self, tmp: Path, broker_db: int = 13, **extra: str):
-        admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
+        admin_url = env_or_fallback("LANEMAP_TEST_DATABASE_URL", "")
         self.admin_url = admin_url
         if "LANEMAP_DATABASE_URL" in extra:  # a database of the test's own (it cleans up)
             db_url, self.admin_url = extra["LANEMAP_DATABASE_URL"], None
@@ -38,7 +39,7 @@ class LiveEnvironment:
             db_url = fresh_database(admin_url, "lanemap_live")
         else:
             db_url = f"sqlite:///{tmp / 'live.sqlite'}"
-        broker = os.environ.get("LANEMAP_TEST_BROKER_URL")
+        broker = env_or_fallback("LANEMAP_TEST_BROKER_URL", "")
         if broker:  # a database index of its own (``broker_db``), emptied first
             broker = broker.rpartition("/")[0] + f"/{broker_db}"
             import redis

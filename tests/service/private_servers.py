@@ -12,8 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import pytest
-
+from tests.backends import missing
 from tests.service.live import free_port
 
 
@@ -23,7 +22,7 @@ class PrivateRedis:
 
     def __init__(self, tmp: Path):
         if shutil.which("redis-server") is None:
-            pytest.skip("no redis-server on this machine")
+            missing("no redis-server on this machine")
         self.dir, self.port = tmp / "redis", free_port()
         self.dir.mkdir()
         self.proc: subprocess.Popen | None = None
@@ -62,7 +61,7 @@ class PrivateRedis:
 def _pg_bin(name: str) -> str:
     found = sorted(glob.glob(f"/usr/lib/postgresql/*/bin/{name}")) or [shutil.which(name)]
     if not found[-1]:
-        pytest.skip(f"no PostgreSQL {name} on this machine")
+        missing(f"no PostgreSQL {name} on this machine")
     return found[-1]
 
 

@@ -14,6 +14,7 @@ from mapping_service.cli.export import export_text
 from mapping_service.cli.main import main
 from mapping_service.core.tables import MapLane
 from mapping_service.map.repository import BBox
+from tests.backends import missing
 from tests.service.fusion_world import LINES, true_line
 
 ENU = LocalENU(52.0, 5.0, 40.0)
@@ -49,7 +50,10 @@ def test_geojson_export_holds_the_published_lanes(street):
 
 
 def test_the_lanelet2_export_loads_with_lanelet2(street, tmp_path):
-    lanelet2 = pytest.importorskip("lanelet2")
+    try:
+        import lanelet2
+    except ImportError:
+        missing("lanelet2 is not installed")
     with street.sessions() as s:
         text, summary = export_text(s, BOX, "lanelet2")
     # Lines 2.1 m apart (a road edge and its edge line) are no lane; the four lanes are.

@@ -14,13 +14,14 @@ import threading
 import time
 
 import httpx
-import pytest
 from sqlalchemy import text
 
+from mapping_service.cli.http_client import LaneMapClient
 from mapping_service.core.blob_store import LocalBlobStore
 from mapping_service.core.database import make_engine
+from tests.backends import missing
 from tests.service.conftest import FAKE_DETECTOR, row_count
-from tests.service.live import start_api, wait_for
+from tests.service.live import api_key, free_port, start_api, wait_for
 from tests.service.private_servers import PrivatePostgres, PrivateRedis
 from tests.service.test_api_upload import post
 
@@ -201,7 +202,7 @@ def test_a_full_disk_during_an_upload_is_a_507_and_keeps_nothing(service, corner
     mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
                              capture_output=True)  # fmt: skip
     if mounted.returncode != 0:
-        pytest.skip("mounting a small file system needs root")
+        missing("mounting a small file system needs root")
     try:
         service.client.app.state.lanemap.store = LocalBlobStore(disk)
         video = (corner / "video.mp4").read_bytes()
@@ -215,3 +216,45 @@ def test_a_full_disk_during_an_upload_is_a_507_and_keeps_nothing(service, corner
         assert small.status_code == 422
     finally:
         subprocess.run(["umount", str(disk)], check=True)
+
+
+def test_a_sigkill_of_the_embedded_service_loses_nothing(live, corner, tmp_path):
+    """``lanemap serve`` (embedded: SQLite, the SQLite broker, workers in process) killed
+    with SIGKILL while a segment is being detected and another upload is half sent: after a
+    restart the half upload's temporary file is gone, and the cut-off segment is taken up at
+    once, not after the reconciler's ``stuck_after_s`` (15 minutes)."""
+    env = live(
+        LANEMAP_DATABASE_URL=f"sqlite:///{tmp_path / 'embedded.sqlite'}",
+        LANEMAP_BROKER_URL=f"sqla+sqlite:///{tmp_path / 'embedded-broker.sqlite'}",
+        LANEMAP_LANE_DETECTOR_FACTORY=FAKE_DETECTOR, LANEMAP_FAKE_DETECT_S="0.4",
+    )  # fmt: skip
+    env.run("migrate")
+    key = api_key(env)
+    port = free_port()
+    serve = ("serve", "--host", "127.0.0.1", "--port", str(port))
+    first = env.start("embedded", *serve)
+    client = LaneMapClient(f"http://127.0.0.1:{port}", key)
+    client.wait_ready(timeout_s=60)
+    seg_id = client.upload(corner / "video.mp4", corner / "gps.csv").json()["id"]
+
+    def detecting():
+        st = client.status(seg_id)
+        return st["status"] == "detecting" and st["progress"]["done"] > 0
+
+    wait_for(detecting, 300, "the lane stage to be under way")
+    body = b'--b0\r\nContent-Disposition: form-data; name="video"; filename="v.mp4"\r\n\r\n'
+    head = (f"POST /segments HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {key}\r\n"
+            "Content-Type: multipart/form-data; boundary=b0\r\n"
+            "Content-Length: 10000000\r\n\r\n").encode()  # fmt: skip
+    tmp_blobs = tmp_path / "data" / "blobs" / "tmp"
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as s:
+        s.sendall(head + body + (corner / "video.mp4").read_bytes()[:200_000])
+        wait_for(lambda: list(tmp_blobs.glob("*.part")), 30, "the half upload's file")
+        first.kill()  # SIGKILL: no shutdown of any kind
+        first.wait(timeout=30)
+    assert list(tmp_blobs.glob("*.part"))  # what the kill left
+    env.start("embedded-again", *serve)
+    client.wait_ready(timeout_s=60)
+    assert not list(tmp_blobs.glob("*.part")), env.log("embedded-again")
+    assert client.wait(seg_id, timeout_s=300)["status"] == "mapped", env.log("embedded-again")
+    client.close()

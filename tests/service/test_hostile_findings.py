@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -21,6 +20,7 @@ from mapping_service.core.queue import make_celery
 from mapping_service.segments import blob_refs
 from mapping_service.segments.service import ReceivedUpload, accept_upload
 from mapping_service.segments.upload_checks import UploadRejectedError
+from tests.backends import env_or_fallback
 from tests.service.conftest import blob_files, row_count
 from tests.service.postgres import drop_database, fresh_database
 from tests.service.test_api_upload import post, segment  # noqa: F401 (a fixture)
@@ -62,7 +62,7 @@ def _contributor_id(service) -> int:
 def committed_service(tmp_path, settings):
     """The app on a database of its own whose transactions really commit (the ``service``
     fixture's single connection cannot take requests at once)."""
-    admin_url = os.environ.get("LANEMAP_TEST_DATABASE_URL")
+    admin_url = env_or_fallback("LANEMAP_TEST_DATABASE_URL", "")
     url = fresh_database(admin_url) if admin_url else f"sqlite:///{tmp_path / 'own.sqlite'}"
     upgrade(url)
     own = settings.model_copy(update={"database_url": url})

@@ -4,18 +4,18 @@ text, written by the database's triggers, follows every write of a map lane."""
 from __future__ import annotations
 
 import json
-import os
 
 from sqlalchemy import inspect, text
 
 from alembic import command
 from mapping_service.core.database import make_engine
 from mapping_service.core.migrations import alembic_config, upgrade
+from tests.backends import env_or_fallback
 from tests.service.postgres import drop_database, fresh_database
 
 
 def test_up_down_and_up_again_and_the_feature_follows_each_write(tmp_path):
-    admin = os.environ.get("LANEMAP_TEST_DATABASE_URL")
+    admin = env_or_fallback("LANEMAP_TEST_DATABASE_URL", "")
     url = fresh_database(admin) if admin else f"sqlite:///{tmp_path / 'm.sqlite'}"
     upgrade(url)
     command.downgrade(alembic_config(url), "base")
@@ -46,7 +46,7 @@ def test_up_down_and_up_again_and_the_feature_follows_each_write(tmp_path):
 def test_the_fused_map_migration_runs_on_a_database_with_data(tmp_path):
     """0002 -> 0003 with rows in place: the one-to-one lanes go, segments and the Feature
     text carry on (SQLite adds no column with a non-constant default to a full table)."""
-    admin = os.environ.get("LANEMAP_TEST_DATABASE_URL")
+    admin = env_or_fallback("LANEMAP_TEST_DATABASE_URL", "")
     url = fresh_database(admin) if admin else f"sqlite:///{tmp_path / 'm.sqlite'}"
     command.upgrade(alembic_config(url), "0002")
     engine = make_engine(url)

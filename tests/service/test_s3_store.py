@@ -22,6 +22,7 @@ from botocore.exceptions import ClientError
 from mapping_service.core.blob_store import BlobTooLargeError, StorageFullError
 from mapping_service.core.s3_store import PART_BYTES, S3BlobStore, _storage_error
 from mapping_service.core.settings import Settings
+from tests.backends import missing
 from tests.service.conftest import FAKE_DETECTOR
 from tests.service.test_api_upload import post
 
@@ -44,9 +45,7 @@ def s3_url():
         return
     if importlib.util.find_spec("moto") is None:
         why = "moto is not installed and LANEMAP_TEST_S3_URL is not set"
-        if os.environ.get("LANEMAP_REQUIRE_BACKENDS") == "1":
-            pytest.fail(why)
-        pytest.skip(why)
+        missing(why)
     port = _free_port()
     url = f"http://127.0.0.1:{port}"
     proc = subprocess.Popen(

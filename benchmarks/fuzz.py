@@ -18,10 +18,8 @@ operation with few distinct inputs runs out) goes to the others, until ``--cases
 run in all. Where the schema has OpenAPI links, a fifth of the cases are stateful scenarios
 that follow them (``--infer-links`` adds the links schemathesis infers from the schema's
 names, which the schema itself does not document); otherwise the output says it has none.
-``POST /segments`` reads its multipart body by hand, so its schema documents no request
-body; the script then documents the one its description names (``video``, ``gps``,
-``device_id``, ``recorded_at``) in its copy of the schema, so that schemathesis generates
-multipart bodies, and says so.
+``POST /segments`` documents its multipart body (``video``, ``gps``, ``device_id``,
+``recorded_at``), so schemathesis sends multipart bodies there.
 
 Prints per operation the cases, the 5xx answers and the schema violations (cases whose answer
 breaks the schema: an undocumented status code, content type or header, or a body that does
@@ -82,25 +80,6 @@ SCHEMA_CHECKS = [
 STATEFUL_SHARE = 0.2
 STATEFUL_STEPS = 10
 LISTED = 20
-UPLOAD = ("/segments", "post")
-#: The body ``POST /segments`` reads (its route's description), for the schema's copy.
-UPLOAD_BODY = {
-    "required": True,
-    "content": {
-        "multipart/form-data": {
-            "schema": {
-                "type": "object",
-                "required": ["video", "gps"],
-                "properties": {
-                    "video": {"type": "string", "format": "binary"},
-                    "gps": {"type": "string", "format": "binary"},
-                    "device_id": {"type": "string"},
-                    "recorded_at": {"type": "string", "format": "date-time"},
-                },
-            }
-        }
-    },
-}
 
 
 class ListDispatcher:
@@ -213,15 +192,6 @@ def count_links(doc: dict) -> int:
 
 def load_schema(run: Run, infer_links: bool):
     doc = copy.deepcopy(run.app.openapi())
-    upload = doc["paths"].get(UPLOAD[0], {}).get(UPLOAD[1])
-    if upload is not None and "requestBody" not in upload:
-        upload["requestBody"] = copy.deepcopy(UPLOAD_BODY)
-        run.notes.append(
-            "POST /segments documents no request body (the route reads its multipart body by "
-            "hand); this run's copy of the schema documents the parts its description names "
-            "(video, gps: files; device_id, recorded_at: strings) so that schemathesis generates "
-            "multipart bodies"
-        )
     links = count_links(doc)
     schema = schemathesis.openapi.from_dict(doc)
     if not infer_links:
@@ -401,20 +371,18 @@ def print_table(out: dict) -> None:
     print(f"| **total** | **{t['cases']}** | **{t['5xx']}** | **{t['schema_violations']}** |")
     for note in out["notes"]:
         print(f"\nnote: {note}")
-    errors = out["server_errors"]
-    print(
-        f"\n{len(errors)} distinct 5xx"
-        + (f" (the first {LISTED}):" if len(errors) > LISTED else ":" if errors else ".")
-    )
-    for e in errors[:LISTED]:
-        print(f"- {e['operation']} -> {e['status']} (x{e['count']}): {e['body']}")
-    broken = out["violations"]
-    print(
-        f"\n{len(broken)} distinct schema violations"
-        + (f" (the first {LISTED}):" if len(broken) > LISTED else ":" if broken else ".")
-    )
-    for v in broken[:LISTED]:
-        print(f"- {v['operation']} -> {v['status']}: {v['check']} (x{v['count']}): {v['example']}")
+    _listing("5xx", out["server_errors"], "{operation} -> {status} (x{count}): {body}")
+    _listing(
+        "schema violations", out["violations"],
+        "{operation} -> {status}: {check} (x{count}): {example}",
+    )  # fmt: skip
+
+
+def _listing(what: str, rows: list[dict], line: str) -> None:
+    more = f" (the first {LISTED}):" if len(rows) > LISTED else ":" if rows else "."
+    print(f"\n{len(rows)} distinct {what}{more}")
+    for row in rows[:LISTED]:
+        print("- " + line.format(**row))
 
 
 def main() -> int:

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from geometry.polyline import resample_at_y
+
 CLASSES = 21  # background + OpenLane categories 1..20
 POSITIVES = 3
 NEGATIVES = 100
@@ -45,14 +47,15 @@ def lane_targets(lanes: list[np.ndarray], categories: list[int], y: np.ndarray) 
     ``y (N,)`` where the lane covers it (visibility 1), zero elsewhere."""
     xs, zs, vs, labels = [], [], [], []
     for pts, cat in zip(lanes, categories):
-        pts = pts[np.argsort(pts[:, 1])]
-        if len(pts) < 2 or pts[-1, 1] - pts[0, 1] <= 0:
+        try:
+            r = resample_at_y(pts, y)
+        except ValueError:  # fewer than two points at distinct y
             continue
-        v = (y >= pts[0, 1]) & (y <= pts[-1, 1])
+        v = r.visible
         if not v.any():
             continue
-        xs.append(np.where(v, np.interp(y, pts[:, 1], pts[:, 0]), 0.0))
-        zs.append(np.where(v, np.interp(y, pts[:, 1], pts[:, 2]), 0.0))
+        xs.append(np.where(v, r.x, 0.0))
+        zs.append(np.where(v, r.z, 0.0))
         vs.append(v.astype(float))
         labels.append(class_of(cat))
     N = len(y)

@@ -21,8 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import interp1d
 from scipy.optimize import linear_sum_assignment
+
+from geometry.polyline import resample_at_y
 
 Y_SAMPLES = np.linspace(3, 103, 100, endpoint=False)  # y = 3, 4, ..., 102 m
 X_MIN, X_MAX = -10.0, 10.0
@@ -73,13 +74,13 @@ def _resampled(lanes: list[Lane]) -> tuple[list[np.ndarray], np.ndarray, list[in
     categories, of the lanes with at least two visible samples."""
     xz, vis, cats = [], [], []
     for ln in lanes:
-        p = ln.points
-        x = interp1d(p[:, 1], p[:, 0], fill_value="extrapolate")(Y_SAMPLES)
-        z = interp1d(p[:, 1], p[:, 2], fill_value="extrapolate")(Y_SAMPLES)
-        y_lo, y_hi = p[:, 1].min(), p[:, 1].max()
-        v = (x >= X_MIN) & (x <= X_MAX) & (y_lo <= Y_SAMPLES) & (y_hi >= Y_SAMPLES)
+        try:
+            r = resample_at_y(ln.points, Y_SAMPLES)
+        except ValueError:  # all its points at one y
+            continue
+        v = r.visible & (r.x >= X_MIN) & (r.x <= X_MAX)
         if v.sum() > 1:
-            xz.append(np.stack([x, z], 1))
+            xz.append(np.stack([r.x, r.z], 1))
             vis.append(v)
             cats.append(ln.category)
     return xz, np.array(vis, dtype=bool).reshape(-1, len(Y_SAMPLES)), cats

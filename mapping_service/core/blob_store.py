@@ -86,6 +86,17 @@ class BlobStore(Protocol):
     def delete(self, key: str) -> None: ...
 
 
+def write_all(writer: BlobWriter, chunks: Iterable[bytes], hold: Hold | None) -> StoredBlob:
+    """Every chunk through ``writer`` and the blob committed; aborted if anything fails."""
+    try:
+        for chunk in chunks:
+            writer.write(chunk)
+    except BaseException:
+        writer.abort()
+        raise
+    return writer.commit(hold)
+
+
 class LocalBlobWriter:
     """Streams into ``root/tmp`` while hashing and counting; ``commit`` moves the file to its
     content address, ``abort`` (or passing the limit) removes it.
@@ -176,14 +187,7 @@ class LocalBlobStore:
     def put(
         self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
     ) -> StoredBlob:
-        w = self.writer(max_bytes)
-        try:
-            for chunk in chunks:
-                w.write(chunk)
-        except BaseException:
-            w.abort()
-            raise
-        return w.commit(hold)
+        return write_all(self.writer(max_bytes), chunks, hold)
 
     def local_path(self, key: str) -> Path:
         kind, _, digest = key.partition("/")

@@ -32,6 +32,7 @@ from mapping_service.core.blob_store import (
     LocalBlobStore,
     StorageFullError,
     StoredBlob,
+    write_all,
 )
 
 #: S3 refuses parts under 5 MiB (but the last) and more than 10,000 parts: 80 GB at most.
@@ -209,14 +210,7 @@ class S3BlobStore:
     def put(
         self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
     ) -> StoredBlob:
-        w = self.writer(max_bytes)
-        try:
-            for chunk in chunks:
-                w.write(chunk)
-        except BaseException:
-            w.abort()
-            raise
-        return w.commit(hold)
+        return write_all(self.writer(max_bytes), chunks, hold)
 
     def local_path(self, key: str) -> Path:
         """The blob as a local file, downloaded on first use (``FileNotFoundError`` if the

@@ -10,6 +10,7 @@ import numpy as np
 
 from calibration.focal_fit import band_coefficient
 from mapping_service.segments import repository as repo
+from mapping_service.workers.frame_previews import lane_colour
 from mapping_service.workers.lane_stage import run_lanes
 from tests.service.conftest import blob_files
 from tests.service.test_workers import calibrated, upload  # noqa: F401 (a fixture)
@@ -76,8 +77,8 @@ def test_the_lane_stage_draws_frames_and_keeps_the_track(service, calibrated):  
     img = cv2.imdecode(np.frombuffer(r.content, np.uint8), cv2.IMREAD_COLOR)
     seg = get(service, f"/segments/{seg_id}").json()
     assert img.shape[1] <= seg["width"] and img.shape[0] <= seg["height"]
-    # The first lane is drawn in its colour (BGR 0, 200, 255) somewhere on the road.
-    near = np.abs(img.astype(int) - [0, 200, 255]).sum(2) < 60
+    # The fake's lanes (category 1, white paint) are drawn in their colour on the road.
+    near = np.abs(img.astype(int) - lane_colour(1)[::-1]).sum(2) < 60
     assert near[img.shape[0] // 2 :].sum() > 50
     assert get(service, frames[0]["url"], service.other_key).status_code == 404
     assert get(service, f"/segments/{seg_id}/frames/99999.jpg").status_code == 404

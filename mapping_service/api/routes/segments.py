@@ -22,7 +22,7 @@ from mapping_service.api.schemas import (
     SegmentStatus,
     error_responses,
 )
-from mapping_service.api.upload_stream import receive_upload
+from mapping_service.api.upload_stream import MAX_TEXT_BYTES, receive_upload
 from mapping_service.contributors.keys import allows
 from mapping_service.core.blob_store import BlobTooLargeError
 from mapping_service.core.database import unit_of_work
@@ -39,6 +39,24 @@ router = APIRouter(tags=["segments"])
 ERRORS = error_responses(400, 401, 403, 404, 409, 413, 422, 429)
 UPLOAD_ERRORS = {**ERRORS, **error_responses(507)}
 MULTIPART_SLACK = 1024 * 1024  # headers and boundaries around the parts
+#: The body the route reads itself (streamed, never whole in memory), as the schema shows it.
+UPLOAD_BODY = {
+    "required": True,
+    "content": {
+        "multipart/form-data": {
+            "schema": {
+                "type": "object",
+                "required": ["video", "gps"],
+                "properties": {
+                    "video": {"type": "string", "format": "binary"},
+                    "gps": {"type": "string", "format": "binary"},
+                    "device_id": {"type": "string", "maxLength": MAX_TEXT_BYTES},
+                    "recorded_at": {"type": "string", "format": "date-time"},
+                },
+            }
+        }
+    },
+}
 
 
 def _accept(
@@ -96,6 +114,7 @@ def _holds(st: ServiceState, holder: str):
     "`t,lat,lon[,alt,speed,heading]`, NMEA 0183 RMC/GGA or GeoJSON with times) and optionally "
     "`device_id` and `recorded_at` (ISO 8601). The same upload twice, or the same "
     "`Idempotency-Key`, returns the same segment.",
+    openapi_extra={"requestBody": UPLOAD_BODY},
 )  # fmt: skip
 async def upload_segment(
     request: Request, idempotency_key: str | None = Header(None, alias="Idempotency-Key")

@@ -139,7 +139,7 @@ def _export(args: argparse.Namespace) -> int:
 def _forget(args: argparse.Namespace) -> int:
     """An operator deletes a contributor's data (as ``DELETE /contributors/me/data`` does)."""
     settings = _configure(args)
-    from mapping_service.contributors.data import finish, forget_contributor
+    from mapping_service.contributors.data import delete_data
     from mapping_service.core.blob_store import blob_store_for
     from mapping_service.core.database import engine_for, session_factory
     from mapping_service.core.queue import CeleryDispatcher, make_celery
@@ -150,9 +150,8 @@ def _forget(args: argparse.Namespace) -> int:
         if s.get(Contributor, args.contributor_id) is None:
             print(f"lanemap: no contributor {args.contributor_id}", file=sys.stderr)
             return 2
-        done = forget_contributor(s, args.contributor_id)
-        s.commit()
-    finish(done, sessions, blob_store_for(settings), CeleryDispatcher(make_celery(settings)))
+    dispatcher = CeleryDispatcher(make_celery(settings))
+    done = delete_data(sessions, blob_store_for(settings), dispatcher, args.contributor_id)
     print(
         f"deleted {done.segments} segments, {done.observations} observations and "
         f"{done.map_lanes} map lanes; {len(done.refuse_from)} areas queued to be fused again"

@@ -88,3 +88,14 @@ def finish(forgotten: Forgotten, sessions: sessionmaker[Session], store: BlobSto
             blob_refs.discard(session, store, key)
     for seg_id in forgotten.refuse_from:
         dispatcher.send(REFUSE_TASK, seg_id)
+
+
+def delete_data(
+    sessions: sessionmaker[Session], store: BlobStore, dispatcher, contributor_id: int
+) -> Forgotten:
+    """Everything of a contributor deleted (committed), then their blobs removed and the
+    areas they were in queued to be fused again."""
+    with unit_of_work(sessions) as session:
+        done = forget_contributor(session, contributor_id)
+    finish(done, sessions, store, dispatcher)
+    return done

@@ -6,6 +6,7 @@ row behind."""
 from __future__ import annotations
 
 import hashlib
+import logging
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 
@@ -14,6 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from mapping_service.core.blob_store import BlobStore, StoredBlob
 from mapping_service.core.database import unit_of_work
+from mapping_service.core.queue import CALIBRATE_TASK, Dispatcher
 from mapping_service.core.settings import PIPELINE_VERSION
 from mapping_service.core.tables import Segment
 from mapping_service.segments import blob_refs
@@ -27,6 +29,8 @@ from mapping_service.segments.upload_checks import (
     check_track,
     probe_video,
 )
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -96,21 +100,28 @@ def accept_upload(
     idempotency_key: str | None,
     holder: str,
     limits: VideoLimits | None = None,
+    dispatcher: Dispatcher | None = None,
 ) -> Accepted:
-    """Checks an upload whose blobs ``holder`` holds, and records it as a segment (committed,
-    its holds released with it). On any failure its blobs are discarded, each unless another
-    segment or upload has the same bytes, and the error is raised."""
+    """Checks an upload whose blobs ``holder`` holds, records it as a segment (committed, its
+    holds released with it) and then queues a new one for calibration on ``dispatcher``. On
+    any failure its blobs are discarded, each unless another segment or upload has the same
+    bytes, and the error is raised."""
     try:
         checked = check_upload(store, upload, limits)
         with unit_of_work(sessions) as session:
             accepted = _record(session, contributor_id, upload, checked, idempotency_key, holder)
             blob_refs.release(session, holder)
-        return accepted
     except BaseException:
         with unit_of_work(sessions) as session:
             for blob in upload.blobs.values():
                 blob_refs.discard(session, store, blob.key, holder)
         raise
+    if dispatcher is not None and not accepted.duplicate:
+        try:
+            dispatcher.send(CALIBRATE_TASK, accepted.segment.id)
+        except Exception:  # kept all the same: the reconciler enqueues what waits too long
+            log.exception("segment %s stored but not queued (the broker is away)", holder)
+    return accepted
 
 
 def _record(session, contributor_id, upload, checked: CheckedUpload, idempotency_key, segment_id):

@@ -15,7 +15,7 @@ from mapping_service.cli.main import main
 from mapping_service.core.tables import MapLane
 from mapping_service.map.repository import BBox
 from tests.backends import missing
-from tests.service.fusion_world import LINES, true_line
+from tests.fusion.world import LINES, true_line
 
 ENU = LocalENU(52.0, 5.0, 40.0)
 BOX = BBox(4.99, 51.99, 5.02, 52.01)

@@ -18,7 +18,7 @@ from mapping_service.segments import repository as repo
 from mapping_service.workers import map_stage as map_fusion_job
 from mapping_service.workers.map_stage import refuse_from, run_fusion
 from tests.service.conftest import blob_files, row_count
-from tests.service.fusion_world import traversal
+from tests.fusion.world import traversal
 
 ENU = LocalENU(52.0, 5.0, 40.0)
 BOX = "4.99,51.99,5.02,52.01"

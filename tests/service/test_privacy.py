@@ -7,7 +7,7 @@ import numpy as np
 
 from mapping_service.core.settings import PrivacyZone
 from mapping_service.workers.map_stage import run_fusion
-from tests.service.fusion_world import centre
+from tests.fusion.world import centre
 from tests.service.test_map_fusion import ENU, contributor, fleet, published, put
 
 

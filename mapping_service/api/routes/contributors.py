@@ -9,7 +9,7 @@ from fastapi.concurrency import run_in_threadpool
 from mapping_service.api.auth import require_contributor
 from mapping_service.api.deps import state
 from mapping_service.api.schemas import DataDeleted, error_responses
-from mapping_service.contributors.data import finish, forget_contributor
+from mapping_service.contributors.data import delete_data
 
 router = APIRouter(tags=["contributors"])
 
@@ -27,11 +27,8 @@ async def delete_my_data(request: Request):
 
     def forget():
         with st.sessions() as session:
-            contributor = require_contributor(request, session)
-            done = forget_contributor(session, contributor.id)
-            session.commit()
-        finish(done, st.sessions, st.store, st.dispatcher)
-        return done
+            contributor_id = require_contributor(request, session).id
+        return delete_data(st.sessions, st.store, st.dispatcher, contributor_id)
 
     done = await run_in_threadpool(forget)
     return DataDeleted(

@@ -27,7 +27,6 @@ from mapping_service.contributors.keys import allows
 from mapping_service.core.blob_store import BlobTooLargeError
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.errors import ApiError
-from mapping_service.core.queue import CALIBRATE_TASK
 from mapping_service.map.service import collection_json
 from mapping_service.segments import blob_refs
 from mapping_service.segments import repository as repo
@@ -63,16 +62,9 @@ def _accept(
     st: ServiceState, contributor_id: int, upload: ReceivedUpload, key: str | None, holder: str
 ):
     limits = VideoLimits.of(st.settings)
-    # Committed before the job is queued, so the worker finds the row.
-    accepted = accept_upload(st.sessions, st.store, contributor_id, upload, key, holder, limits)
-    if not accepted.duplicate:
-        try:
-            st.dispatcher.send(CALIBRATE_TASK, accepted.segment.id)
-        except Exception:  # kept all the same: the reconciler enqueues what waits too long
-            log.exception(
-                "segment %s stored but not queued (the broker is away)", accepted.segment.id
-            )
-    return accepted
+    return accept_upload(
+        st.sessions, st.store, contributor_id, upload, key, holder, limits, st.dispatcher
+    )
 
 
 def _uploader(st: ServiceState, request: Request) -> tuple[int, str]:

@@ -8,7 +8,7 @@ import numpy as np
 
 from fusion.fuse import fuse
 from geometry.polyline import arc_length, point_to_polyline_distance
-from tests.service.fusion_world import LINES, biased_fleet, traversal, true_line
+from tests.fusion.world import LINES, biased_fleet, traversal, true_line
 
 
 def _errors(lane_points: np.ndarray) -> tuple[int, np.ndarray]:

@@ -62,3 +62,18 @@ def lane_to_ego(xyz: np.ndarray, extrinsic: np.ndarray) -> np.ndarray:
     T = ego_from_openlane_extrinsic(extrinsic)
     pts = cam_from_openlane_cam(xyz)
     return pts @ T[:3, :3].T + T[:3, 3]
+
+
+#: OpenLane's lane categories by number (its annotation guide), as LaneMap writes them.
+CATEGORY_NAMES = {
+    0: "unknown", 1: "white dashed", 2: "white solid", 3: "double white dashed",
+    4: "double white solid", 5: "white left dashed, right solid",
+    6: "white left solid, right dashed", 7: "yellow dashed", 8: "yellow solid",
+    9: "double yellow dashed", 10: "double yellow solid", 11: "yellow left dashed, right solid",
+    12: "yellow left solid, right dashed", 13: "fishbone", 14: "other", 20: "left kerb",
+    21: "right kerb",
+}  # fmt: skip
+
+
+def category_name(category: int) -> str:
+    return CATEGORY_NAMES.get(int(category), f"category {category}")

@@ -12,6 +12,8 @@ from mapping_service.api.rate_limits import Limits, counters_for
 from mapping_service.api.request_limits import HeaderLimit
 from mapping_service.api.routes.admin import router as admin
 from mapping_service.api.routes.contributors import router as contributors
+from mapping_service.api.routes.devices import router as devices
+from mapping_service.api.routes.features import router as ogc_features
 from mapping_service.api.routes.health import router as health
 from mapping_service.api.routes.map import router as map_router
 from mapping_service.api.routes.segment_views import router as segment_views
@@ -52,8 +54,9 @@ def create_app(settings: Settings | None = None, dispatcher: Dispatcher | None =
     app.state.metrics = registry
     app.add_middleware(RequestMetrics, registry=registry)
     app.add_middleware(HeaderLimit)  # outermost: before anything reads the request
-    for router in (segment_views, segments, map_router, contributors, admin, health):
+    for router in (segment_views, segments, map_router, ogc_features, contributors, admin, health):
         app.include_router(router)
+    app.include_router(devices)
     mount_page(app)
     return app
 

@@ -30,7 +30,12 @@ def require_contributor(request: Request, session, scope: str = "upload") -> Con
         )  # fmt: skip
     contributor = contributor_for_key(session, key)
     if contributor is None:
-        raise ApiError(401, "the API key is unknown or revoked", headers=CHALLENGE)
+        raise ApiError(
+            401, "the API key is unknown or revoked. Keys are kept in this server's database: "
+            "make one with 'lanemap keys create NAME' given the same --data-dir (or "
+            "LANEMAP_DATA_DIR / LANEMAP_DATABASE_URL) as 'lanemap serve'; it says on its "
+            "standard error which database it wrote to", headers=CHALLENGE,
+        )  # fmt: skip
     if not allows(contributor, scope):
         raise ApiError(403, f"this key has no '{scope}' scope (it has {contributor.scopes})")
     request.app.state.lanemap.limits.request(contributor.key_prefix)

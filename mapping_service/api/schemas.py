@@ -45,7 +45,10 @@ class SegmentStatus(BaseModel):
     width: int
     height: int
     duration_s: float
-    attempts: int
+    attempts: int = Field(
+        description="how many times the current (or last) stage was started: more than 1 "
+        "after a worker stopped in its middle and the stage began again"
+    )
     error: str | None = Field(None, description="why the segment failed")
     created_at: datetime
     updated_at: datetime

@@ -11,10 +11,14 @@ import sys
 import tempfile
 from pathlib import Path
 
+from geometry.openlane import category_name
 from mapping_service.cli.http_client import FINAL, LaneMapClient
 
 #: A town drive with a corner (enough turning for the focal fit), in no training set.
 DEMO_PRESET, DEMO_SEED = "urban", 960
+#: A stage's frames done of its total, and the time taken (no rate: the frames are the
+#: server's, counted as it reports them, not as they pass here).
+BAR = "{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} frames [{elapsed}]"
 
 
 def _lanemap(*args: str, data_dir: str | None) -> list[str]:
@@ -45,7 +49,10 @@ def run_demo(args: argparse.Namespace) -> int:
     if args.url is None:
         print(f"starting an embedded LaneMap on {url}", flush=True)
         server = start_embedded(args.port, args.data_dir)
-    key = args.key or os.environ.get("LANEMAP_API_KEY") or new_key(args.data_dir)
+    key = args.key or os.environ.get("LANEMAP_API_KEY")
+    if key is None:
+        key = new_key(args.data_dir)
+        print(f"made an API key for the demo (shown once): {key}", flush=True)
     client = LaneMapClient(url, key)
     try:
         client.wait_ready(timeout_s=120)
@@ -68,12 +75,13 @@ def run_demo(args: argparse.Namespace) -> int:
             if status not in bars:
                 for b in bars.values():
                     b.close()
-                bars[status] = tqdm(total=p["total"] or None, desc=f"{status:>12}", unit="frame")
+                bars[status] = tqdm(
+                    total=p["total"] or None, desc=f"{status:>12}", unit="frame", bar_format=BAR
+                )
             bar = bars[status]
             if p["total"] and bar.total != p["total"]:
                 bar.total = p["total"]
-            bar.n = p["done"]
-            bar.refresh()
+            bar.update(max(0, p["done"] - bar.n))
 
         final = client.wait(seg_id, on_status=show)
         for b in bars.values():
@@ -94,11 +102,15 @@ def run_demo(args: argparse.Namespace) -> int:
             start = f["geometry"]["coordinates"][0]
             p = f["properties"]
             print(
-                f"  frame {p['frame_index']:4d}  category {p['category']:2d}  score "
+                f"  frame {p['frame_index']:4d}  {category_name(p['category']):<22}  score "
                 f"{p['confidence']:.2f}  starts at {start[1]:.6f}, {start[0]:.6f}"
             )
         if args.url is not None:  # an embedded service stops with the demo
-            print(f"see it in the web page: {url}/ui/#/segments/{seg_id} (with the key)")
+            print(f"see it in the web page: {url}/ui/#/segments/{seg_id} (give it the key above, "
+                  "or the one you passed)")  # fmt: skip
+        else:
+            print("the embedded service stops with the demo: to keep it and see the web page, "
+                  "run 'lanemap serve' and 'lanemap demo --url http://127.0.0.1:8000'")  # fmt: skip
         return 0
     finally:
         client.close()

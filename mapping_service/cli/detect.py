@@ -30,9 +30,12 @@ def prediction_json(lanes: list[DetectedLane], file_path: str) -> dict:
     }
 
 
-def detect_file(source: Path, camera: Camera, detector: LaneDetector, out_dir: Path) -> int:
+def detect_file(
+    source: Path, camera: Camera, detector: LaneDetector, out_dir: Path, progress=None
+) -> int:
     """Detect every frame of ``source``; writes ``<frame>.json`` per frame (the image's own
-    name for an image) and the overlay; returns the number of frames."""
+    name for an image) and the overlay; returns the number of frames. ``progress(done,
+    total)`` is called after each frame."""
     out_dir.mkdir(parents=True, exist_ok=True)
     if source.suffix.lower() in IMAGE_SUFFIXES:
         image = cv2.imread(str(source))
@@ -59,6 +62,8 @@ def detect_file(source: Path, camera: Camera, detector: LaneDetector, out_dir: P
                 overlay.write(drawn)
             else:
                 cv2.imwrite(str(out_dir / f"{source.stem}_lanes.png"), drawn[..., ::-1])
+            if progress is not None:
+                progress(i + 1, len(frames))
     finally:
         if overlay:
             overlay.close()

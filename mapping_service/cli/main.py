@@ -171,17 +171,27 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _detect(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from geometry.camera_file import CameraFileError, read_camera
     from mapping_service.cli.detect import detect_file
     from model.inference import NetworkLaneDetector
 
+    bar = tqdm(unit="frame", desc="detect", disable=args.quiet)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
     try:
         camera = read_camera(Path(args.camera))
         detector = NetworkLaneDetector(args.checkpoint, args.depth_checkpoint)
-        n = detect_file(Path(args.source), camera, detector, Path(args.out))
+        n = detect_file(Path(args.source), camera, detector, Path(args.out), progress)
     except (FileNotFoundError, ValueError, CameraFileError) as err:
         print(f"lanemap detect: {err}", file=sys.stderr)
         return 2
+    finally:
+        bar.close()
     print(f"{args.out}: lanes of {n} frame(s), OpenLane JSON and an overlay")
     return 0
 
@@ -196,12 +206,16 @@ def build_parser() -> argparse.ArgumentParser:
         "simulate", help="record segments (video + GPS + ground truth) in a synthetic world"
     )
     sim.add_argument("--out", required=True, help="output folder")
-    sim.add_argument("--preset", default="rural", choices=sorted(PRESETS))
-    sim.add_argument("--seed", type=int, default=0)
-    sim.add_argument("--segments", type=_positive(int), default=1)
-    sim.add_argument("--vehicles", type=_positive(int), default=1)
-    sim.add_argument("--frames", type=_positive(int), default=100)
-    sim.add_argument("--fps", type=_positive(float), default=10.0)
+    sim.add_argument(
+        "--preset", default="rural", choices=sorted(PRESETS), help="the kind of road (rural)"
+    )
+    sim.add_argument("--seed", type=int, default=0, help="the world's random seed (0)")
+    sim.add_argument("--segments", type=_positive(int), default=1, help="drives per vehicle (1)")
+    sim.add_argument(
+        "--vehicles", type=_positive(int), default=1, help="vehicles, each its own dashcam (1)"
+    )
+    sim.add_argument("--frames", type=_positive(int), default=100, help="frames per segment (100)")
+    sim.add_argument("--fps", type=_positive(float), default=10.0, help="frames per second (10)")
     sim.add_argument("--size", type=_size, default=(480, 320), help="WIDTHxHEIGHT")
     sim.add_argument("--workers", type=_positive(int), default=2, help="rendering processes")
     sim.add_argument(
@@ -233,12 +247,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--data", required=True, help="folder with segments/<id>/video.mp4 + GPS (+ lanes/)"
     )
     tr.add_argument("--out", required=True, help="checkpoint file to write (and resume)")
-    tr.add_argument("--epochs", type=_positive(int), default=None)
-    tr.add_argument("--batch-size", type=_positive(int), default=None)
-    tr.add_argument("--max-steps", type=_positive(int), default=None)
+    tr.add_argument(
+        "--epochs", type=_positive(int), default=None, help="default: the config's schedule"
+    )
+    tr.add_argument("--batch-size", type=_positive(int), default=None, help="default: the config's")
+    tr.add_argument(
+        "--max-steps", type=_positive(int), default=None, help="stop after this many steps"
+    )
     tr.add_argument("--resume", action="store_true", help="continue an existing --out")
     tr.add_argument("--export", default=None, help="also write the weights alone to this file")
-    tr.add_argument("--quiet", action="store_true")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)
 
     cal = sub.add_parser("calibrate", help="estimate a dashcam's camera from its video")
@@ -251,16 +269,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="least yaw per 0.1 s (rad) for a pair to count in the focal fit",
     )
     cal.add_argument("--checkpoint", help="depth/pose checkpoint (default: the shipped one)")
-    cal.add_argument("--json", action="store_true", help="print one JSON object")
+    cal.add_argument(
+        "--json", action="store_true",
+        help="print one JSON object, a camera file (README: The camera file) for detect --camera",
+    )  # fmt: skip
     cal.add_argument("--plot", help="write the (r_z, f) calibration picture to this PNG")
     cal.set_defaults(func=_calibrate)
 
     det = sub.add_parser("detect", help="find the 3D lanes of an image or a video")
     det.add_argument("source", help="an image (PNG/JPEG) or a video")
-    det.add_argument("--camera", required=True, help="calibration.json or calibrate --json")
+    det.add_argument(
+        "--camera", required=True,
+        help="the camera file (README: The camera file): calibration.json or calibrate --json",
+    )  # fmt: skip
     det.add_argument("--out", default="lanes", help="folder for the JSON files and the overlay")
     det.add_argument("--checkpoint", help="lane network checkpoint (default: the shipped one)")
     det.add_argument("--depth-checkpoint", help="depth network (default: the shipped one)")
+    det.add_argument("--quiet", action="store_true", help="no progress bar")
     det.set_defaults(func=_detect)
 
     ev = sub.add_parser("eval", help="score 3D lane predictions with the OpenLane metric")

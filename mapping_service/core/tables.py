@@ -220,3 +220,18 @@ class BlobHold(Base):
     holder: Mapped[str] = mapped_column(String(64), index=True)
     blob_key: Mapped[str] = mapped_column(String(100), index=True)
     created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+
+
+class DeviceCamera(Base):
+    """A camera a contributor knows for one of their devices (a chessboard calibration, a
+    data sheet), in the calibration's own JSON form (``geometry.camera_file.camera_json``):
+    their segments of that ``device_id`` use it instead of fitting one."""
+
+    __tablename__ = "device_cameras"
+    __table_args__ = (UniqueConstraint("contributor_id", "device_id", name="uq_device_camera"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
+    device_id: Mapped[str] = mapped_column(String(200))
+    camera: Mapped[dict] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)

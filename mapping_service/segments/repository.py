@@ -85,10 +85,10 @@ def touch(session: Session, segment_id: str) -> None:
     session.execute(update(Segment).where(Segment.id == segment_id).values(updated_at=utcnow()))
 
 
-def count_attempt(session: Session, segment_id: str) -> None:
-    session.execute(
-        update(Segment).where(Segment.id == segment_id).values(attempts=Segment.attempts + 1)
-    )
+def count_attempt(session: Session, segment_id: str, again: bool) -> None:
+    """One more attempt at the segment's stage (``again``), or the first of a new stage."""
+    attempts = Segment.attempts + 1 if again else 1
+    session.execute(update(Segment).where(Segment.id == segment_id).values(attempts=attempts))
 
 
 def stuck(session: Session, statuses: Sequence[str], before: datetime) -> list[Segment]:

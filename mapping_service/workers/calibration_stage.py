@@ -1,6 +1,8 @@
 """The calibration stage of a segment: its video and GPS through ``calibrate_frames``, the
-result stored, the lane stage enqueued. Idempotent: a segment already past this stage for
-the current pipeline version only has its next stage enqueued again."""
+result stored, the lane stage enqueued. A segment whose device has a known camera
+(``segments.device_cameras``) is given that camera, scaled to its video, and nothing is
+fitted. Idempotent: a segment already past this stage for the current pipeline version only
+has its next stage enqueued again."""
 
 from __future__ import annotations
 
@@ -8,11 +10,12 @@ from geometry.gps_files import read_track
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import LANES_TASK
 from mapping_service.core.settings import PIPELINE_VERSION
+from mapping_service.segments import device_cameras
 from mapping_service.segments import repository as repo
 from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.camera_calibration import calibrate_frames
 from mapping_service.workers.context import WorkerContext
-from mapping_service.workers.stages import start_stage
+from mapping_service.workers.stages import SegmentFailedError, start_stage
 
 
 def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
@@ -31,10 +34,14 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         video_key, gps_key, recorded_at = seg.video_key, seg.gps_key, seg.recorded_at
         fps, width, height, n_frames = seg.fps, seg.width, seg.height, seg.frames
         contributor_id, device_id = seg.contributor_id, seg.device_id
+        known = device_cameras.get_camera(s, contributor_id, device_id) if device_id else None
+        known = None if known is None else dict(known.camera)
     if status is not None:
         if status in (Status.CALIBRATED, Status.DETECTING):
             ctx.dispatcher.send(LANES_TASK, segment_id)
         return status
+    if known is not None:
+        return _use_known_camera(ctx, segment_id, known, width, height, n_frames)
 
     # Bounded memory: the fit runs on the working frames and is scaled back to the video.
     work = ctx.decode(ctx.store.local_path(video_key), fps, width, height)
@@ -71,3 +78,22 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
     if status == Status.CALIBRATED:
         ctx.dispatcher.send(LANES_TASK, segment_id)
     return status
+
+
+def _use_known_camera(
+    ctx: WorkerContext, segment_id: str, camera: dict, width: int, height: int, n_frames: int
+) -> str:
+    """The device's known camera, at the video's size, is the segment's calibration: no
+    focal fit, no mount fit (the video is not even decoded)."""
+    try:
+        data = device_cameras.calibration_of(camera, width, height, ctx.settings.r_z_min)
+    except device_cameras.DeviceCameraError as err:
+        raise SegmentFailedError(str(err)) from None
+    with unit_of_work(ctx.sessions) as s:
+        seg = repo.get(s, segment_id, lock=True)
+        if seg is None or seg.status in FINAL:  # deleted meanwhile
+            return "missing" if seg is None else seg.status
+        repo.save_calibration(s, segment_id, PIPELINE_VERSION, data)
+        repo.set_status(s, segment_id, Status.CALIBRATED, n_frames, n_frames)
+    ctx.dispatcher.send(LANES_TASK, segment_id)
+    return Status.CALIBRATED

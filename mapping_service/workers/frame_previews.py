@@ -16,9 +16,15 @@ from model.inference import DetectedLane
 
 FRAMES_SHOWN = 4
 JPEG_QUALITY = 85
-#: OpenLane categories drawn yellow (yellow paint) and green (road edges).
-YELLOW = {7, 8, 9, 10, 11, 12}
-EDGES = {20, 21}
+#: The web page's colours by category group (mapping_service/web/lane_style.js), as RGB.
+CATEGORY_COLOURS = (
+    ((1, 3), "#5b8fc7"),  # white dashed
+    ((2, 4, 5, 6), "#1d3557"),  # white solid
+    ((7, 9, 11, 12), "#f0a202"),  # yellow dashed
+    ((8, 10), "#c2410c"),  # yellow solid
+    ((20, 21), "#8d6e63"),  # kerb
+)
+OTHER_COLOUR = "#9b5de5"
 
 
 def pick_frames(lanes_per_frame: Sequence[int], shown: int = FRAMES_SHOWN) -> list[int]:
@@ -33,17 +39,16 @@ def pick_frames(lanes_per_frame: Sequence[int], shown: int = FRAMES_SHOWN) -> li
 
 
 def lane_colour(category: int) -> tuple[int, int, int]:
-    """RGB by OpenLane category: road edges green, yellow paint yellow, the rest cyan."""
-    if category in EDGES:
-        return 60, 220, 60
-    return (255, 210, 0) if category in YELLOW else (0, 210, 255)
+    """RGB of a category, as the web page's map draws it."""
+    colour = next((c for cats, c in CATEGORY_COLOURS if category in cats), OTHER_COLOUR)
+    return tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
 
 
 def draw_lanes(
     frame_rgb: np.ndarray, lanes: Sequence[DetectedLane], K: np.ndarray, T_cam_from_ego: np.ndarray
 ) -> np.ndarray:
-    """The frame (RGB) with each lane projected with ``K`` and the mount: a coloured line on a
-    dark outline, so that a line drawn over white or yellow paint stays visible."""
+    """The frame (RGB) with each lane projected with ``K`` and the mount, in its category's
+    colour on a white outline, so that a line drawn over paint or asphalt stays visible."""
     img = np.ascontiguousarray(frame_rgb).copy()
     P = projection_image_from_ego(K, T_cam_from_ego)
     thickness = max(2, round(img.shape[1] / 320))
@@ -53,7 +58,7 @@ def draw_lanes(
         if seen.sum() < 2:
             continue
         pts = np.round(uv[seen] * 4).astype(np.int32)[:, None]  # 2 bits of sub-pixel precision
-        cv2.polylines(img, [pts], False, (0, 0, 0), thickness + 2, cv2.LINE_AA, shift=2)
+        cv2.polylines(img, [pts], False, (255, 255, 255), thickness + 2, cv2.LINE_AA, shift=2)
         cv2.polylines(
             img, [pts], False, lane_colour(lane.category), thickness, cv2.LINE_AA, shift=2
         )

@@ -5,7 +5,9 @@ the API server and such a worker in one process for the embedded default."""
 from __future__ import annotations
 
 import logging
+import os
 import threading
+import warnings
 
 log = logging.getLogger(__name__)
 
@@ -25,10 +27,11 @@ def _reconcile_forever(stop: threading.Event, period_s: float) -> None:
 
 def run_worker(
     queues: list[str], reconcile_period_s: float, hostname: str | None = None,
-    metrics_port: int | None = None,
+    metrics_port: int | None = None, verbose: bool = False,
 ) -> None:  # fmt: skip
     """Blocks until the worker is told to stop (SIGINT/SIGTERM: it finishes its task first).
-    With ``metrics_port``, its task metrics are served there for Prometheus."""
+    With ``metrics_port``, its task metrics are served there for Prometheus. Celery's banner
+    and its superuser warning are shown with ``verbose`` only (one line says the latter)."""
     from mapping_service.workers import tasks  # noqa: F401 (registers the tasks)
     from mapping_service.workers.celery_app import celery_app
 
@@ -43,6 +46,13 @@ def run_worker(
     )
     timer.start()
     argv = ["worker", "--pool=solo", "--concurrency=1", "--loglevel=INFO", "-Q", ",".join(queues)]
+    if not verbose:
+        argv.insert(0, "--quiet")  # celery's own option, before the sub-command
+        if os.geteuid() == 0:
+            from celery.exceptions import SecurityWarning
+
+            warnings.simplefilter("ignore", SecurityWarning)
+            log.warning("the worker runs as root; in production run it as a user of its own")
     if hostname:
         argv.append(f"--hostname={hostname}")
     try:
@@ -69,7 +79,9 @@ def recover_embedded() -> list[str]:
     return ids
 
 
-def serve_embedded(app, host: str, port: int, queues: list[str], period_s: float) -> None:
+def serve_embedded(
+    app, host: str, port: int, queues: list[str], period_s: float, verbose: bool = False
+) -> None:
     """The API on a thread and a worker in the main thread (Celery wants the signals); what
     the last stop cut off is enqueued again first."""
     import uvicorn
@@ -81,7 +93,7 @@ def serve_embedded(app, host: str, port: int, queues: list[str], period_s: float
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     try:
-        run_worker(queues, period_s, hostname="embedded@%h")
+        run_worker(queues, period_s, hostname="embedded@%h", verbose=verbose)
     finally:
         server.should_exit = True
         thread.join(timeout=10)

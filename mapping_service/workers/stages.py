@@ -25,15 +25,18 @@ class SegmentFailedError(Exception):
 
 
 def start_stage(session: Session, seg: Segment, status: str, total: int, max_attempts: int):
-    """Marks ``seg`` as in ``status`` with ``total`` frames to do; raises
-    ``SegmentFailedError`` once its stages have been started ``max_attempts`` times."""
-    if seg.attempts >= max_attempts:
+    """Marks ``seg`` as in ``status`` with ``total`` frames to do, and counts the stage's
+    attempts (1 for a stage begun anew, one more each time the same stage starts again after a
+    worker stopped in its middle); raises ``SegmentFailedError`` once this stage has been
+    started ``max_attempts`` times."""
+    again = seg.status == status
+    if again and seg.attempts >= max_attempts:
         raise SegmentFailedError(
             f"gave up after {seg.attempts} attempts: the worker stopped in the middle of the "
             "segment each time (a video too large for the worker's memory?)"
         )
     repo.set_status(session, seg.id, status, 0, total)
-    repo.count_attempt(session, seg.id)
+    repo.count_attempt(session, seg.id, again)
 
 
 @dataclass(frozen=True)

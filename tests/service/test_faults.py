@@ -155,7 +155,7 @@ def test_sigterm_lets_a_worker_finish_its_task(live, corner):
     st = client.status(seg_id)
     assert st["progress"]["done"] == st["progress"]["total"]  # the stage ran to its end
     n, _, attempts = _counts(env, seg_id)
-    assert n == 2 * len(range(0, 60, 5)) and attempts == 2  # calibration, lanes: none redone
+    assert n == 2 * len(range(0, 60, 5)) and attempts == 1  # the lane stage ran once
     env.start("worker-again", "worker")
     assert client.wait(seg_id, timeout_s=120)["status"] == "mapped"
     client.close()

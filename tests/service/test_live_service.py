@@ -73,5 +73,5 @@ def test_a_worker_killed_mid_segment_is_finished_after_restart_without_duplicate
     lanes = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     keys = [(f["properties"]["frame_index"], f["properties"]["lane_index"]) for f in lanes]
     assert len(set(keys)) == len(keys) == n_obs
-    assert final["attempts"] >= 3  # calibration, lanes, lanes again
+    assert final["attempts"] >= 2  # the lane stage, begun again
     client.close()

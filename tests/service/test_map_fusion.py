@@ -17,8 +17,8 @@ from mapping_service.core.tables import Calibration, LaneObservation, Segment
 from mapping_service.segments import repository as repo
 from mapping_service.workers import map_stage as map_fusion_job
 from mapping_service.workers.map_stage import refuse_from, run_fusion
-from tests.service.conftest import blob_files, row_count
 from tests.fusion.world import traversal
+from tests.service.conftest import blob_files, row_count
 
 ENU = LocalENU(52.0, 5.0, 40.0)
 BOX = "4.99,51.99,5.02,52.01"

@@ -51,3 +51,19 @@ def test_a_missing_page_file_is_a_plain_404(service):
     ):
         r = service.client.get(path)
         assert r.status_code == 404 and "PageFiles" not in r.text, path
+
+
+def test_the_frames_and_the_page_name_and_colour_categories_alike():
+    """Drawn frames (``frame_previews``) and the page's map (``lane_style.js``) use one table
+    of category names and one of colours."""
+    from geometry.openlane import CATEGORY_NAMES
+    from mapping_service.workers.frame_previews import CATEGORY_COLOURS, OTHER_COLOUR
+
+    js = (WEB_DIR / "lane_style.js").read_text()
+    names = dict(re.findall(r'(\d+): "([^"]+)"', js.split("export const CATEGORIES")[1][:900]))
+    assert {int(k): v for k, v in names.items()} == CATEGORY_NAMES
+    groups = re.findall(r"\[\[([\d, ]+)\], \"(#[0-9a-f]{6})\"", js)
+    assert [(tuple(int(c) for c in cats.split(",")), colour) for cats, colour in groups] == list(
+        CATEGORY_COLOURS
+    )
+    assert f'OTHER_COLOUR = "{OTHER_COLOUR}"' in js

@@ -157,7 +157,8 @@ def test_a_segment_whose_stages_keep_dying_is_given_up(service, simulated):
     the segment fails instead of killing worker after worker."""
     seg_id = upload(service, simulated.folders[0])
     with service.sessions() as s:
-        repo.get(s, seg_id).attempts = service.settings.max_attempts
+        seg = repo.get(s, seg_id)  # its calibration started max_attempts times, never ended
+        seg.status, seg.attempts = "calibrating", service.settings.max_attempts
         s.commit()
     assert run_stage(None, run_calibration, seg_id, service.ctx) == "failed"
     st = status(service, seg_id)

@@ -34,12 +34,12 @@ class PageFiles(StaticFiles):
         return response
 
 
-@router.get("/")
+@router.api_route("/", methods=["GET", "HEAD"])
 def home() -> RedirectResponse:
     return RedirectResponse("/ui/")
 
 
-@router.get("/ui")
+@router.api_route("/ui", methods=["GET", "HEAD"])
 def page_folder() -> RedirectResponse:
     return RedirectResponse("/ui/")
 

@@ -176,4 +176,11 @@ class SegmentFrameInfo(BaseModel):
 class MapExtent(BaseModel):
     bbox: list[float] | None = Field(description="[min lon, min lat, max lon, max lat] of the "
                                      "published lanes; null when there are none")  # fmt: skip
-    lanes: int
+    lanes: int = Field(description="published lanes")
+    candidates: int = Field(
+        0,
+        description="lanes fusion has made that wait for publication (GET /map/lanes?"
+        "include=candidates shows a key its own)",
+    )
+    publish_min_traversals: int = Field(3, description="traversals a lane needs to be published")
+    publish_min_devices: int = Field(2, description="devices among them")

@@ -39,9 +39,11 @@ def lanes_in_bbox(
     category: int | None = None,
     min_observations: int = 1,
     candidates: bool = False,
+    owner: int | None = None,
 ) -> list[MapFeature]:
     """Up to ``limit`` map lanes touching ``box``, ids above ``after_id``, in id order: the
-    published ones, or with ``candidates`` every lane fusion has made."""
+    published ones, or with ``candidates`` every lane fusion has made (with ``owner`` too, only
+    the candidates made from that contributor's segments)."""
     params = {
         "a": box.min_lon,
         "b": box.min_lat,
@@ -51,6 +53,7 @@ def lanes_in_bbox(
         "min_obs": min_observations,
         "category": category,
         "n": limit,
+        "owner": owner,
     }
     dialect = session.get_bind().dialect.name
     select = "SELECT m.id, m.feature FROM map_lanes m WHERE "
@@ -65,6 +68,11 @@ def lanes_in_bbox(
     where += " AND m.id > :after AND m.n_observations >= :min_obs"
     if not candidates:
         where += " AND m.published"
+    elif owner is not None:
+        where += (
+            " AND (m.published OR m.id IN (SELECT s.map_lane_id FROM map_lane_sources s "
+            "JOIN segments g ON g.id = s.segment_id WHERE g.contributor_id = :owner))"
+        )
     if category is not None:
         where += " AND m.category = :category"
     sql = select + where + " ORDER BY m.id LIMIT :n"
@@ -84,6 +92,11 @@ def all_lanes_in_bbox(session: Session, box: BBox, candidates: bool = False) -> 
         if len(rows) < PAGE:
             return out
         after = rows[-1].id
+
+
+def candidate_count(session: Session) -> int:
+    """How many lanes fusion has made that are not (yet) published."""
+    return int(session.scalar(text("SELECT count(*) FROM map_lanes WHERE NOT published")))
 
 
 def published_extent(session: Session) -> tuple[BBox | None, int]:

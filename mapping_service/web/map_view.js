@@ -31,6 +31,7 @@ function boxOf(map) {
 
 export function createMapView() {
   const status = document.getElementById("map-status");
+  let waiting = ""; // what /map/extent says of the candidates, kept beside every count
   const map = new maplibregl.Map({
     container: "map",
     style: plainStyle(
@@ -87,7 +88,8 @@ export function createMapView() {
     map.getSource("lanes").setData({ type: "FeatureCollection", features });
     Object.assign(state, { lanes: features.length, bbox, error: null });
     state.loads += 1;
-    status.textContent = `${features.length} lanes in view` + (url ? " (more: zoom in)" : "");
+    status.textContent =
+      `${features.length} lanes in view` + (url ? " (more: zoom in)" : "") + waiting;
   }
 
   let timer = null;
@@ -152,6 +154,13 @@ export function createMapView() {
                       { padding: 40, animate: false, maxZoom: 19 });
       } else {
         status.textContent = "No published lanes yet.";
+      }
+      if (extent.candidates > 0) {
+        // Why the map may look empty: lanes wait until enough drives agree on them.
+        waiting = ` ${extent.candidates} candidate lane(s) wait for publication (a lane is ` +
+          `published once ${extent.publish_min_traversals} traversals from ` +
+          `${extent.publish_min_devices} devices have seen it).`;
+        status.textContent += waiting;
       }
     } catch (err) {
       status.textContent = err.message;

@@ -70,6 +70,12 @@ class PrivatePostgres:
     user when the tests run as root (PostgreSQL refuses to run as root)."""
 
     def __init__(self):
+        initdb = _pg_bin("initdb")
+        # The service's migrations need PostGIS in this server's own installation.
+        share = Path(initdb).parents[4] / "share" / "postgresql" / Path(initdb).parents[1].name
+        if not (share / "extension" / "postgis.control").is_file():
+            missing(f"PostgreSQL has no PostGIS here ({share}/extension): apt-get install "
+                    "postgresql-15-postgis-3")  # fmt: skip
         self.dir = Path(tempfile.mkdtemp(prefix="lanemap-pg-"))
         self.port = free_port()
         self.as_user = ["runuser", "-u", "postgres", "--"] if os.geteuid() == 0 else []

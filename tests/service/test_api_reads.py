@@ -170,3 +170,38 @@ def test_the_openapi_document_lists_every_endpoint(service):
     seg = "/segments/{segment_id}"
     expected = {"/segments", seg, f"{seg}/intrinsics", f"{seg}/lanes", "/map/lanes", "/healthz"}
     assert expected | {"/readyz"} <= set(paths)
+
+
+def test_candidates_are_counted_and_shown_to_their_owner_and_admins(service, uploaded):
+    """The map may look empty because lanes wait for publication: ``/map/extent`` says how
+    many wait and what the gate is, and ``include=candidates`` shows them to a key whose
+    segments made them (all of them to an admin key)."""
+    from mapping_service.contributors.keys import create_key
+    from mapping_service.core.tables import MapLaneSource
+
+    with service.sessions() as s:
+        published, waiting = _lane(5.0, 52.0), _lane(5.0, 52.001)
+        waiting.published = False
+        s.add_all([published, waiting])
+        s.flush()
+        s.add(MapLaneSource(map_lane_id=waiting.id, segment_id=uploaded))
+        admin = create_key(s, "ops", ["admin"]).key
+        ids = published.id, waiting.id
+        s.commit()
+    extent = service.client.get("/map/extent").json()
+    assert (extent["lanes"], extent["candidates"]) == (1, 1)
+    assert (extent["publish_min_traversals"], extent["publish_min_devices"]) == (3, 2)
+    box = {"bbox": "4.99,51.99,5.01,52.01"}
+
+    def seen(key=None, **extra) -> list[int]:
+        headers = service.auth(key) if key else {}
+        r = service.client.get("/map/lanes", params={**box, **extra}, headers=headers)
+        assert r.status_code == 200, r.text
+        return sorted(f["id"] for f in r.json()["features"])
+
+    assert seen() == [ids[0]]  # readers see the published lane only
+    assert seen(service.key, include="candidates") == sorted(ids)  # its segment made it
+    assert seen(service.other_key, include="candidates") == [ids[0]]  # not theirs
+    assert seen(admin, include="candidates") == sorted(ids)
+    r = service.client.get("/map/lanes", params={**box, "include": "candidates"})
+    assert r.status_code == 401

@@ -49,7 +49,8 @@ def test_conformance_lists_core_geojson_and_oas30(service):
     assert {CONF + c for c in ("core", "geojson", "oas30")} <= set(classes)
 
 
-def test_the_lanes_collection_has_the_published_extent_and_its_links(service, grid):
+@pytest.mark.usefixtures("grid")
+def test_the_lanes_collection_has_the_published_extent_and_its_links(service):
     doc = service.client.get("/ogc/collections").json()
     assert links(doc)["self"]["href"] == "http://testserver/ogc/collections"
     [lanes] = doc["collections"]
@@ -69,7 +70,8 @@ def test_with_no_published_lane_the_collection_has_no_extent_and_no_items(servic
     assert fc["features"] == [] and fc["numberReturned"] == fc["numberMatched"] == 0
 
 
-def test_items_by_box_and_limit_are_the_map_lanes_features(service, grid):
+@pytest.mark.usefixtures("grid")
+def test_items_by_box_and_limit_are_the_map_lanes_features(service):
     box = "4.9995,51.9995,5.0025,52.0015"
     r = service.client.get(ITEMS, params={"bbox": box})
     assert r.status_code == 200 and r.headers["content-type"].startswith(GEOJSON)
@@ -91,7 +93,8 @@ def test_items_by_box_and_limit_are_the_map_lanes_features(service, grid):
     assert three_d.json()["features"] == fc["features"]
 
 
-def test_paging_by_next_links_returns_every_published_lane_once(service, grid):
+@pytest.mark.usefixtures("grid")
+def test_paging_by_next_links_returns_every_published_lane_once(service):
     for params in ({}, {"bbox": ALL, "limit": 30}):
         ids, url, pages, matched = [], f"http://testserver{ITEMS}", 0, set()
         while url:
@@ -104,7 +107,8 @@ def test_paging_by_next_links_returns_every_published_lane_once(service, grid):
         assert matched == ({100} if not params else {None})
 
 
-def test_a_limit_above_the_page_size_gives_the_page_size_and_any_box_is_answered(service, grid):
+@pytest.mark.usefixtures("grid")
+def test_a_limit_above_the_page_size_gives_the_page_size_and_any_box_is_answered(service):
     service.client.app.state.lanemap.settings = Settings(
         **{**service.settings.model_dump(), "max_page_size": 30}
     )
@@ -112,7 +116,8 @@ def test_a_limit_above_the_page_size_gives_the_page_size_and_any_box_is_answered
     assert fc["numberReturned"] == 30 and "limit=500" in links(fc)["next"]["href"]
 
 
-def test_one_item_and_an_unknown_one(service, grid):
+@pytest.mark.usefixtures("grid")
+def test_one_item_and_an_unknown_one(service):
     first = service.client.get(ITEMS).json()["features"][0]
     r = service.client.get(f"{ITEMS}/{first['id']}")
     assert r.status_code == 200 and r.headers["content-type"].startswith(GEOJSON)
@@ -140,7 +145,8 @@ def test_bad_parameters_are_a_400_naming_the_field(service, params, field):
     assert r.status_code == 400 and r.json()["field"] == field and r.json()["message"]
 
 
-def test_the_ogc_reads_can_require_a_key(service, grid):
+@pytest.mark.usefixtures("grid")
+def test_the_ogc_reads_can_require_a_key(service):
     service.client.app.state.lanemap.settings = Settings(
         **{**service.settings.model_dump(), "map_requires_key": True}
     )

@@ -27,6 +27,7 @@ router = APIRouter(prefix="/ogc", tags=["ogc api features"])
 CONFORMANCE = "http://www.opengis.net/spec/ogcapi-features-1/1.0/conf/"
 CRS84 = "http://www.opengis.net/def/crs/OGC/1.3/CRS84"
 JSON, GEOJSON = "application/json", "application/geo+json"
+WORLD = BBox(-180.0, -90.0, 180.0, 90.0)  # no box: the whole map, page by page
 OPENAPI = "application/vnd.oai.openapi+json;version=3.1"  # what FastAPI writes
 
 
@@ -93,8 +94,7 @@ def _collection(base: str, box: BBox | None) -> Collection:
     extent = None if bbox is None else {"spatial": {"bbox": [bbox], "crs": CRS84}}
     return Collection(
         id="lanes", title="Lanes", extent=extent,
-        description="The published lanes: LineStrings of [lon, lat, ellipsoidal height] with "
-        "their category, observations, contributors, devices, spread and confidence.",
+        description="The published lanes: LineStrings of lon, lat, ellipsoidal height (metres)",
         links=[_link(here, "self", JSON, "this collection"),
                _link(f"{here}/items", "items", GEOJSON, "the lanes")],
     )  # fmt: skip
@@ -161,8 +161,8 @@ async def items(
     after = parse_cursor(next)
 
     def page(session):
-        where, matched = (box, None) if box is not None else published_extent(session)
-        return ([] if where is None else lanes_in_bbox(session, where, limit + 1, after)), matched
+        matched = None if box is not None else published_extent(session)[1]
+        return lanes_in_bbox(session, box or WORLD, limit + 1, after), matched
 
     rows, matched = await _read(request, page)
     here = f"{_base(request)}/collections/lanes"

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from typing import Literal
 from urllib.parse import urlencode
 
 from fastapi import APIRouter, Query, Request
@@ -13,8 +14,9 @@ from mapping_service.api.auth import require_contributor
 from mapping_service.api.deps import state
 from mapping_service.api.responses import GeoJSONResponse
 from mapping_service.api.schemas import FeatureCollection, MapExtent, error_responses
+from mapping_service.contributors.keys import allows
 from mapping_service.core.errors import ApiError
-from mapping_service.map.repository import lanes_in_bbox, published_extent
+from mapping_service.map.repository import candidate_count, lanes_in_bbox, published_extent
 from mapping_service.map.service import (
     collection_json,
     parse_bbox,
@@ -37,7 +39,9 @@ MVT = "application/vnd.mapbox-vector-tile"
     summary="the lane map inside a box, GeoJSON (RFC 7946)",
     description="Lanes as LineStrings of [lon, lat, ellipsoidal height] with their category, "
     "number of observations and contributors, confidence and time of the last update. "
-    "Pages of `limit` lanes; follow the `next` link for the rest.",
+    "Pages of `limit` lanes; follow the `next` link for the rest. `include=candidates` (with a "
+    "key) adds the lanes not yet seen by enough traversals and devices to be published: an "
+    "`admin` key's all of them, any other key's those made from its own segments.",
 )
 async def map_lanes(
     request: Request,
@@ -46,6 +50,9 @@ async def map_lanes(
     next: str | None = Query(None, description="the cursor of a previous page's next link"),
     category: int | None = Query(None, ge=0, le=21, description="an OpenLane category"),
     min_observations: int = Query(1, ge=1, le=MAX_OBSERVATIONS),
+    include: Literal["candidates"] | None = Query(
+        None, description="candidates: also the lanes waiting for publication"
+    ),
 ):
     st = state(request)
     box = parse_bbox(bbox, st.settings.max_bbox_area_deg2)
@@ -55,9 +62,16 @@ async def map_lanes(
 
     def page():  # the blocking part, in one trip to the thread pool
         with st.sessions() as session:
-            if st.settings.map_requires_key:
+            owner = None
+            if include == "candidates":  # a contributor's own candidates, or an admin's all
+                who = require_contributor(request, session, "read")
+                owner = None if allows(who, "admin") else who.id
+            elif st.settings.map_requires_key:
                 require_contributor(request, session, "read")
-            return lanes_in_bbox(session, box, limit + 1, after, category, min_observations)
+            return lanes_in_bbox(
+                session, box, limit + 1, after, category, min_observations,
+                candidates=include == "candidates", owner=owner,
+            )  # fmt: skip
 
     rows = await run_in_threadpool(page)
     links = []
@@ -82,11 +96,15 @@ async def map_extent(request: Request):
         with st.sessions() as session:
             if st.settings.map_requires_key:
                 require_contributor(request, session, "read")
-            return published_extent(session)
+            return *published_extent(session), candidate_count(session)
 
-    box, n = await run_in_threadpool(extent)
+    box, n, waiting = await run_in_threadpool(extent)
     bbox = None if box is None else [box.min_lon, box.min_lat, box.max_lon, box.max_lat]
-    return MapExtent(bbox=bbox, lanes=n)
+    return MapExtent(
+        bbox=bbox, lanes=n, candidates=waiting,
+        publish_min_traversals=st.settings.publish_min_traversals,
+        publish_min_devices=st.settings.publish_min_devices,
+    )  # fmt: skip
 
 
 @router.get(

@@ -9,6 +9,7 @@ import json
 import re
 import subprocess
 
+import numpy as np
 import pytest
 from sqlalchemy.orm import Session
 
@@ -163,7 +164,7 @@ def test_the_calibration_stage_gives_a_devices_segments_its_known_camera(service
     cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
     assert cam["camera_source"] == "device" and cam["verdict"] == "calibrated"
     assert cam["fx"] == pytest.approx(known["intrinsic"][0][0])
-    assert cam["K"] == pytest.approx(known["intrinsic"])
+    assert np.ravel(cam["K"]).tolist() == pytest.approx(np.ravel(known["intrinsic"]).tolist())
     assert cam["camera_height_m"] == pytest.approx(known["camera_height_m"], abs=1e-6)
     assert run_lanes(service.ctx, seg_id) == "detecting"
     assert service.ctx.detector().calls > 0

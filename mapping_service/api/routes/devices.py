@@ -22,7 +22,7 @@ from mapping_service.core.errors import ApiError
 from mapping_service.segments import device_cameras as cameras
 
 router = APIRouter(tags=["devices"])
-ERRORS = error_responses(401, 403, 404, 422, 429)
+ERRORS = error_responses(400, 401, 403, 404, 422, 429)  # 400: a body that is not JSON
 MAX_ID = 2**31 - 1
 FORMAT = "the camera file's format: README.md, 'The camera file'"
 

@@ -58,8 +58,9 @@ class Intrinsics(BaseModel):
     segment_id: str
     verdict: str = Field(examples=["ok"])
     camera_source: str = Field(
-        "segment", description="'segment', or 'device' when the segment turned too little "
-        "and the same device's newest calibration is used"
+        "segment", description="'segment' (fitted from this segment), 'device' when the "
+        "segment turned too little and the same device's newest calibration is used, or "
+        "'known' when the device's camera was given (PUT /devices/{device_id}/camera)"
     )  # fmt: skip
     fx: float | None = Field(examples=[612.4])
     fy: float | None = Field(examples=[612.4])

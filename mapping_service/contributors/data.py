@@ -16,6 +16,7 @@ from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import REFUSE_TASK
 from mapping_service.core.tables import (
     Calibration,
+    DeviceCamera,
     LaneObservation,
     Segment,
     SegmentFrame,
@@ -48,6 +49,8 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
         )
     )
     ids = [s.id for s in segs]
+    # The cameras they gave their devices go too (they name the devices).
+    session.execute(delete(DeviceCamera).where(DeviceCamera.contributor_id == contributor_id))
     if not ids:
         return Forgotten(0, 0, 0, [], [])
     # Every mapped segment that overlaps theirs is in an area to fuse again (found by box, so

@@ -21,7 +21,7 @@ MAX_DEVICE_ID = 200
 #: it (encoders round sizes to even pixels: 1920x1080 becomes 854x480).
 ASPECT_TOLERANCE = 0.01
 #: ``camera_source`` of a calibration that is a device's known camera.
-SOURCE = "device"
+SOURCE = "known"  # camera_source of a calibration that is the device's known camera
 
 
 class DeviceCameraError(ValueError):
@@ -131,4 +131,4 @@ def calibration_of(camera: dict, width: int, height: int, rz_min: float) -> dict
     }  # fmt: skip
     for name in ("camera_height_m", "pitch_deg", "roll_deg", "yaw_deg"):
         out[name], out[f"{name}_spread"] = cam[name], None
-    return {**out, "camera_source": SOURCE, "known_camera": True}
+    return {**out, "camera_source": SOURCE}

@@ -160,9 +160,9 @@ def test_the_calibration_stage_gives_a_devices_segments_its_known_camera(service
         stored = dict(repo.calibration(s, seg_id).result)
     want = camera_json(known)
     assert {k: stored[k] for k in want} == pytest.approx(want, abs=1e-9)
-    assert stored["camera_source"] == "device" and stored["verdict"] == "calibrated"
+    assert stored["camera_source"] == "known" and stored["verdict"] == "calibrated"
     cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
-    assert cam["camera_source"] == "device" and cam["verdict"] == "calibrated"
+    assert cam["camera_source"] == "known" and cam["verdict"] == "calibrated"
     assert cam["fx"] == pytest.approx(known["intrinsic"][0][0])
     assert np.ravel(cam["K"]).tolist() == pytest.approx(np.ravel(known["intrinsic"]).tolist())
     assert cam["camera_height_m"] == pytest.approx(known["camera_height_m"], abs=1e-6)
@@ -236,3 +236,12 @@ def test_an_operator_sets_and_shows_a_devices_camera(live, tmp_path):
     )
     nobody = _lanemap(env, "devices", "show", "cam-3", "--contributor-id", "999")
     assert nobody.returncode == 1 and "no known camera" in nobody.stderr
+
+
+def test_deleting_a_contributors_data_forgets_their_device_cameras(service, simulated):
+    camera = json.loads((simulated.folders[0] / "calibration.json").read_text())
+    r = service.client.put("/devices/cam-9/camera", json=camera, headers=service.auth())
+    assert r.status_code == 200, r.text
+    assert service.client.delete("/contributors/me/data", headers=service.auth()).status_code == 202
+    r = service.client.get("/devices/cam-9/camera", headers=service.auth())
+    assert r.status_code == 404

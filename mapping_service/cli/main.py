@@ -260,7 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.set_defaults(func=_train)
 
     cal = sub.add_parser("calibrate", help="estimate a dashcam's camera from its video")
-    cal.add_argument("video")
+    cal.add_argument("video", help="the dashcam video (any container and codec LaneMap accepts)")
     cal.add_argument("--gps", help="the segment's GPS track (CSV or GPX), for metric scale")
     cal.add_argument(
         "--rz-min",

@@ -244,8 +244,8 @@ def add_service_commands(sub) -> None:
     data_dir = {"help": "where the embedded default keeps its files (./lanemap-data)"}
     verbose = {"action": "store_true", "help": "also Alembic's and Celery's start-up lines"}
     serve = sub.add_parser("serve", help="run the API (and, embedded, the workers)")
-    serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
+    serve.add_argument("--port", type=int, default=8000, help="port to listen on (8000)")
     serve.add_argument("--data-dir", **data_dir)
     serve.add_argument("--verbose", **verbose)
     serve.add_argument("--no-workers", action="store_true", help="the API alone")
@@ -253,7 +253,9 @@ def add_service_commands(sub) -> None:
     serve.set_defaults(func=_serve)
 
     worker = sub.add_parser("worker", help="run a worker for some queues")
-    worker.add_argument("--queues", default="calibration,lanes,map")
+    worker.add_argument(
+        "--queues", default="calibration,lanes,map", help="comma-separated (all three)"
+    )
     worker.add_argument("--metrics-port", type=int, default=None, help="serve task metrics")
     worker.add_argument("--data-dir", **data_dir)
     worker.add_argument("--verbose", **verbose)
@@ -267,13 +269,13 @@ def add_service_commands(sub) -> None:
     keys = sub.add_parser("keys", help="contributors' API keys")
     keys_sub = keys.add_subparsers(dest="keys_command", required=True)
     create = keys_sub.add_parser("create", help="make a key; it is printed once, on the last line")
-    create.add_argument("name")
+    create.add_argument("name", help="who the key is for (printable, 1-200 characters)")
     create.add_argument("--scopes", default="upload,read", help="of upload, read, admin")
     create.add_argument("--data-dir", **data_dir)
     create.add_argument("--verbose", **verbose)
     create.set_defaults(func=_keys_create)
     revoke = keys_sub.add_parser("revoke", help="refuse a contributor's key from now on")
-    revoke.add_argument("contributor_id", type=int)
+    revoke.add_argument("contributor_id", type=int, help="as keys create printed it")
     revoke.add_argument("--data-dir", **data_dir)
     revoke.add_argument("--verbose", **verbose)
     revoke.set_defaults(func=_keys_revoke)
@@ -286,20 +288,22 @@ def add_service_commands(sub) -> None:
     )
     set_camera.add_argument("device_id", metavar="DEVICE", help="the uploads' device_id")
     set_camera.add_argument("--camera", required=True, help=camera_help + "calibration.json")
-    set_camera.add_argument("--contributor-id", type=int, required=True)
+    set_camera.add_argument("--contributor-id", type=int, required=True, help="whose device it is")
     set_camera.add_argument("--data-dir", **data_dir)
     set_camera.add_argument("--verbose", **verbose)
     set_camera.set_defaults(func=_devices_set_camera)
     show = devices_sub.add_parser("show", help="print a device's known camera as JSON")
-    show.add_argument("device_id", metavar="DEVICE")
-    show.add_argument("--contributor-id", type=int, required=True)
+    show.add_argument("device_id", metavar="DEVICE", help="the device_id its uploads give")
+    show.add_argument("--contributor-id", type=int, required=True, help="whose device it is")
     show.add_argument("--data-dir", **data_dir)
     show.add_argument("--verbose", **verbose)
     show.set_defaults(func=_devices_show)
 
     ex = sub.add_parser("export", help="write the map inside a box as GeoJSON or Lanelet2")
     ex.add_argument("--bbox", required=True, help="min_lon,min_lat,max_lon,max_lat")
-    ex.add_argument("--format", choices=("geojson", "lanelet2"), default="geojson")
+    ex.add_argument(
+        "--format", choices=("geojson", "lanelet2"), default="geojson", help="(geojson)"
+    )
     ex.add_argument("--out", type=Path, default=None, help="a file (default: standard output)")
     ex.add_argument(
         "--candidates", action="store_true", help="also lanes not yet seen often enough to publish"
@@ -313,7 +317,7 @@ def add_service_commands(sub) -> None:
     forget = people_sub.add_parser(
         "forget", help="delete everything a contributor uploaded, and fuse their areas again"
     )
-    forget.add_argument("contributor_id", type=int)
+    forget.add_argument("contributor_id", type=int, help="as keys create printed it")
     forget.add_argument("--data-dir", **data_dir)
     forget.add_argument("--verbose", **verbose)
     forget.set_defaults(func=_forget)
@@ -323,6 +327,8 @@ def add_service_commands(sub) -> None:
     demo.add_argument("--key", default=None, help="an API key (default: make one)")
     demo.add_argument("--data-dir", **data_dir)
     demo.add_argument("--verbose", **verbose)
-    demo.add_argument("--frames", type=int, default=60)
+    demo.add_argument(
+        "--frames", type=int, default=60, help="frames of the simulated drive (60, at 10 fps)"
+    )
     demo.add_argument("--port", type=int, default=8765, help="for the embedded service")
     demo.set_defaults(func=_demo)

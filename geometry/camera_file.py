@@ -10,7 +10,6 @@ calibration's own JSON. Lens distortion is not read: the pinhole model has none.
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ import numpy as np
 
 from geometry.camera import mount_transform
 from geometry.frames import R_EGO_FROM_LEVEL_CAM
+from geometry.json_file import read_json
 from geometry.openlane import ego_from_openlane_extrinsic
 from geometry.transforms import se3_inverse
 
@@ -49,13 +49,7 @@ class Camera:
 
 
 def read_camera(path: Path) -> Camera:
-    try:
-        data = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise CameraFileError(f"{path}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise CameraFileError(f"{path}: not JSON ({e})") from None
-    return camera_from_json(data, str(path))
+    return camera_from_json(read_json(path, CameraFileError), str(path))
 
 
 def camera_from_json(data: dict, source: str = "camera") -> Camera:

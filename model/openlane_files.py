@@ -5,11 +5,11 @@ truth folder over a list of images, as the official evaluator reads them."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from geometry.json_file import read_json
 from geometry.openlane import lane_to_ego
 from model.openlane_metric import Lane, OpenLaneScores, aggregate, score_frame
 
@@ -19,12 +19,7 @@ class OpenLaneFileError(ValueError):
 
 
 def _load(path: Path) -> dict:
-    try:
-        data = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise OpenLaneFileError(f"{path}: no such file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise OpenLaneFileError(f"{path}: not JSON ({e})") from None
+    data = read_json(path, OpenLaneFileError)
     if not isinstance(data, dict) or not isinstance(data.get("lane_lines"), list):
         raise OpenLaneFileError(f"{path}: no 'lane_lines' list")
     return data

@@ -97,6 +97,15 @@ def write_all(writer: BlobWriter, chunks: Iterable[bytes], hold: Hold | None) ->
     return writer.commit(hold)
 
 
+class PutsThroughWriter:
+    """``put`` for a store that has ``writer``: every chunk through one writer."""
+
+    def put(
+        self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
+    ) -> StoredBlob:
+        return write_all(self.writer(max_bytes), chunks, hold)
+
+
 class LocalBlobWriter:
     """Streams into ``root/tmp`` while hashing and counting; ``commit`` moves the file to its
     content address, ``abort`` (or passing the limit) removes it.
@@ -174,7 +183,7 @@ class LocalBlobWriter:
         self.tmp.unlink(missing_ok=True)
 
 
-class LocalBlobStore:
+class LocalBlobStore(PutsThroughWriter):
     """Blobs as files under ``root``: ``sha256/ab/<digest>``, written through ``root/tmp``."""
 
     def __init__(self, root: Path):
@@ -183,11 +192,6 @@ class LocalBlobStore:
 
     def writer(self, max_bytes: int | None = None) -> LocalBlobWriter:
         return LocalBlobWriter(self, max_bytes)
-
-    def put(
-        self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
-    ) -> StoredBlob:
-        return write_all(self.writer(max_bytes), chunks, hold)
 
     def local_path(self, key: str) -> Path:
         kind, _, digest = key.partition("/")

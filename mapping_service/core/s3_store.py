@@ -18,7 +18,6 @@ import os
 import queue
 import threading
 import uuid
-from collections.abc import Iterable
 from pathlib import Path
 
 import boto3
@@ -30,9 +29,9 @@ from mapping_service.core.blob_store import (
     BlobTooLargeError,
     Hold,
     LocalBlobStore,
+    PutsThroughWriter,
     StorageFullError,
     StoredBlob,
-    write_all,
 )
 
 #: S3 refuses parts under 5 MiB (but the last) and more than 10,000 parts: 80 GB at most.
@@ -162,7 +161,7 @@ class S3BlobWriter:
             self.tmp_made = False
 
 
-class S3BlobStore:
+class S3BlobStore(PutsThroughWriter):
     """Blobs as objects ``sha256/<digest>`` of ``bucket``, cached as files in ``cache_dir``."""
 
     def __init__(
@@ -206,11 +205,6 @@ class S3BlobStore:
 
     def writer(self, max_bytes: int | None = None) -> S3BlobWriter:
         return S3BlobWriter(self, max_bytes)
-
-    def put(
-        self, chunks: Iterable[bytes], max_bytes: int | None = None, hold: Hold | None = None
-    ) -> StoredBlob:
-        return write_all(self.writer(max_bytes), chunks, hold)
 
     def local_path(self, key: str) -> Path:
         """The blob as a local file, downloaded on first use (``FileNotFoundError`` if the

@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import xml.etree.ElementTree as ET
+from array import array
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -40,20 +41,31 @@ def _track(t, lat, lon, alt, speed, course) -> GpsTrack:
     return GpsTrack(*cols)
 
 
+CSV_COLUMNS = ("t", "lat", "lon", "alt", "speed", "heading")
+
+
 def parse_csv(text: str) -> GpsTrack:
     """CSV with a header ``t,lat,lon[,alt,speed,heading]``, t in seconds from the first frame,
     heading the course over ground in degrees clockwise from north."""
-    rows = list(csv.DictReader(io.StringIO(text)))
-    if not rows or not {"t", "lat", "lon"} <= set(rows[0]):
+    reader = csv.reader(io.StringIO(text))
+    header = [h.strip() for h in next(reader, [])]
+    if not {"t", "lat", "lon"} <= set(header):
         raise GpsFormatError("CSV GPS needs a header with at least the columns t,lat,lon")
+    at = [header.index(k) if k in header else None for k in CSV_COLUMNS]
+    # Column by column into flat arrays as the rows are read: a long track costs 8 bytes a
+    # value, not a dict a row.
+    col = [array("d") for _ in CSV_COLUMNS]
     try:
-        col = {
-            k: np.array([float(r[k]) if r.get(k) not in (None, "") else np.nan for r in rows])
-            for k in ("t", "lat", "lon", "alt", "speed", "heading")
-        }
+        for row in reader:
+            if not row:
+                continue
+            for out, i in zip(col, at):
+                value = row[i].strip() if i is not None and i < len(row) else ""
+                out.append(float(value) if value else np.nan)
     except ValueError as err:
         raise GpsFormatError(f"CSV GPS has a value that is not a number: {err}") from None
-    return _track(col["t"], col["lat"], col["lon"], col["alt"], col["speed"], col["heading"])
+    t, lat, lon, alt, speed, heading = (np.frombuffer(c, dtype=float) for c in col)
+    return _track(t, lat, lon, alt, speed, heading)
 
 
 def parse_gpx(text: str, start: datetime | None = None) -> GpsTrack:

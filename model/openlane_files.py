@@ -53,6 +53,15 @@ def read_prediction(path: Path) -> tuple[str, list[Lane]]:
     return str(data.get("file_path", "")), lanes
 
 
+def same_image(a: str, b: str) -> bool:
+    """Whether two ``file_path`` s name one image: the shorter is the longer's end, whole
+    folders (``segment/frame.jpg`` is ``validation/segment/frame.jpg``: OpenLane's paths start
+    with the split, which a detector given the image alone cannot know)."""
+    pa, pb = Path(a).parts, Path(b).parts
+    n = min(len(pa), len(pb))
+    return n > 0 and pa[-n:] == pb[-n:]
+
+
 def evaluate(pred_dir: Path, gt_dir: Path, image_list: Path) -> OpenLaneScores:
     """Score every image of ``image_list`` (one image path a line, relative to both folders,
     ``.jpg`` standing for the ``.json`` beside it)."""
@@ -65,7 +74,7 @@ def evaluate(pred_dir: Path, gt_dir: Path, image_list: Path) -> OpenLaneScores:
         rel = Path(name).with_suffix(".json")
         gt_path, gt = read_ground_truth(Path(gt_dir) / rel)
         pred_path, pred = read_prediction(Path(pred_dir) / rel)
-        if pred_path and gt_path and pred_path != gt_path:
+        if pred_path and gt_path and not same_image(pred_path, gt_path):
             raise OpenLaneFileError(f"{rel}: prediction is for {pred_path}, not {gt_path}")
         scores.append(score_frame(gt, pred))
     return aggregate(scores)

@@ -47,3 +47,33 @@ def test_a_calibration_without_a_focal_length_is_refused(tmp_path):
     path.write_text(json.dumps({"verdict": "insufficient_rotation", "fx": None}))
     with pytest.raises(CameraFileError, match="no focal length"):
         read_camera(path)
+
+
+class OpenLaneTruth:
+    """Returns a real OpenLane frame's true lanes (ego frame)."""
+
+    def __init__(self, annotation):
+        _, self.lanes = read_ground_truth(annotation)
+
+    def detect(self, image, K, T_cam_from_ego):
+        return [
+            DetectedLane(ln.points[np.argsort(ln.points[:, 1])], ln.category, 0.9)
+            for ln in self.lanes
+        ]
+
+
+def test_detect_output_on_real_openlane_frames_scores_directly(shared_data, tmp_path):
+    """``lanemap detect`` on OpenLane's own images writes what ``lanemap eval`` scores against
+    OpenLane's annotations as they are (their ``file_path`` starts with the split)."""
+    openlane_example = shared_data / "openlane-example"
+    annotations = sorted((openlane_example / "annotations").rglob("*.json"))
+    for annotation in annotations:
+        rel = annotation.relative_to(openlane_example / "annotations").with_suffix(".jpg")
+        camera = read_camera(annotation)
+        detect_file(openlane_example / "images" / rel, camera, OpenLaneTruth(annotation), tmp_path)
+        written = json.loads((tmp_path / rel.with_suffix(".json")).read_text())
+        assert written["file_path"] == rel.as_posix()
+    scores = evaluate(
+        tmp_path, openlane_example / "annotations", openlane_example / "test_list.txt"
+    )
+    assert scores.f1 == pytest.approx(1.0, abs=1e-5) and scores.frames == len(annotations)

@@ -33,9 +33,11 @@ def prediction_json(lanes: list[DetectedLane], file_path: str) -> dict:
 def detect_file(
     source: Path, camera: Camera, detector: LaneDetector, out_dir: Path, progress=None
 ) -> int:
-    """Detect every frame of ``source``; writes ``<frame>.json`` per frame (the image's own
-    name for an image) and the overlay; returns the number of frames. ``progress(done,
-    total)`` is called after each frame."""
+    """Detect every frame of ``source``; writes ``<frame>.json`` per frame of a video, or
+    ``<folder>/<image>.json`` for an image (OpenLane's layout: an image of
+    ``images/<segment>/<frame>.jpg`` is scored by ``lanemap eval`` against
+    ``annotations/<segment>/<frame>.json`` as it is), and the overlay; returns the number of
+    frames. ``progress(done, total)`` is called after each frame."""
     out_dir.mkdir(parents=True, exist_ok=True)
     if source.suffix.lower() in IMAGE_SUFFIXES:
         image = cv2.imread(str(source))
@@ -54,9 +56,11 @@ def detect_file(
     try:
         for i, frame in enumerate(frames):
             lanes = detector.detect(frame, camera.K, camera.T_cam_from_ego)
-            name = f"{clip}/{i:06d}.jpg" if overlay else source.name
+            name = f"{clip}/{i:06d}.jpg" if overlay else f"{source.parent.name}/{source.name}"
             pred = prediction_json(lanes, name)
-            (out_dir / Path(name).name).with_suffix(".json").write_text(json.dumps(pred))
+            written = out_dir / (Path(name).name if overlay else name)
+            written.parent.mkdir(parents=True, exist_ok=True)
+            written.with_suffix(".json").write_text(json.dumps(pred))
             drawn = draw_lanes(frame, lanes, camera.K, camera.T_cam_from_ego)
             if overlay:
                 overlay.write(drawn)

@@ -39,7 +39,9 @@ def matmul_gflops(n: int = 2048, runs: int = 5) -> float:
 
 def pipeline(name: str):
     net = Depth3DLane(lane_net_config(name)).eval()
-    depth_net = DepthNet(depth_config("tiny").depth).eval()
+    # Each configuration with its own depth network: ``paper`` (and ``paper_no_bev``) run the
+    # Lite-Mono base at their input size, ``tiny`` the narrow one.
+    depth_net = DepthNet(depth_config(name.removesuffix("_no_bev")).depth).eval()
     W, H = net.config.size
     K = torch.tensor([[0.8 * W, 0, W / 2], [0, 0.8 * W, H / 2], [0, 0, 1.0]])[None]
     T = torch.eye(4)[None]

@@ -122,7 +122,15 @@ def _calibrate(args: argparse.Namespace) -> int:
     except (FileNotFoundError, ValueError, GpsFormatError) as err:
         print(f"lanemap calibrate: {err}", file=sys.stderr)
         return 2
-    cal, diag = calibrate_frames(frames, fps, estimator, args.rz_min, track)
+    from tqdm import tqdm
+
+    with tqdm(total=len(frames), unit="frame", desc="calibrate", disable=args.json) as bar:
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+        cal, diag = calibrate_frames(frames, fps, estimator, args.rz_min, track, progress)
     if args.plot:
         from mapping_service.cli.calibration_plot import draw_calibration
 

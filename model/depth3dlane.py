@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import torch
 from torch import nn
+from torch.autograd.profiler import record_function
 
 from model.anchor_features import bev_features, front_view_features
 from model.lane_anchors import ANCHOR_Y, FEATURE_Y, anchor_set
@@ -117,22 +118,27 @@ class Depth3DLane(nn.Module):
         metres, ``K (B, 3, 3)`` at that size, ``T_cam_from_ego (B, 4, 4)``."""
         cfg = self.config
         H, W = image.shape[-2:]
-        fv = self.fv_proj(self.fv((image - 0.45) / 0.225)[-1])
-        args = (self.feat_x, self.feat_y, self.feat_z)
-        feats = [front_view_features(fv, *args, K, T_cam_from_ego, (W, H))]
+        # Named scopes for the profiler (benchmarks/lane_training_speed.py); free otherwise.
+        with record_function("front view"):
+            fv = self.fv_proj(self.fv((image - 0.45) / 0.225)[-1])
+            args = (self.feat_x, self.feat_y, self.feat_z)
+            feats = [front_view_features(fv, *args, K, T_cam_from_ego, (W, H))]
         if cfg.use_bev:
-            cloud = ego_point_cloud(image, depth, K, torch.linalg.inv(T_cam_from_ego))
-            bev = self.bev_proj(self.bev(self.pillars(cloud))[-1])
-            g = cfg.grid
-            feats.append(bev_features(bev, self.feat_x, self.feat_y, g.x_range, g.y_range))
-        per_anchor = torch.cat(feats, -1).flatten(2)  # (B, M, N_feat * C)
-        return LaneHeadOutput(
-            self.cls_head(per_anchor),
-            self.x_head(per_anchor),
-            self.z_head(per_anchor),
-            self.vis_head(per_anchor),
-            self.offset_head(fv) if self.offset_head is not None and self.training else None,
-        )
+            with record_function("point cloud"):
+                cloud = ego_point_cloud(image, depth, K, torch.linalg.inv(T_cam_from_ego))
+            with record_function("bev"):
+                bev = self.bev_proj(self.bev(self.pillars(cloud))[-1])
+                g = cfg.grid
+                feats.append(bev_features(bev, self.feat_x, self.feat_y, g.x_range, g.y_range))
+        with record_function("heads"):
+            per_anchor = torch.cat(feats, -1).flatten(2)  # (B, M, N_feat * C)
+            return LaneHeadOutput(
+                self.cls_head(per_anchor),
+                self.x_head(per_anchor),
+                self.z_head(per_anchor),
+                self.vis_head(per_anchor),
+                self.offset_head(fv) if self.offset_head is not None and self.training else None,
+            )
 
     def trainable_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters() if p.requires_grad)

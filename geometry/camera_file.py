@@ -32,6 +32,11 @@ CAMERA_KEYS = ("fx", "fy", "cx", "cy", "width", "height", "camera_height_m", "pi
                "roll_deg", "yaw_deg")  # fmt: skip
 
 
+#: Far past any camera's focal length or image side, in pixels: a bound keeps every product
+#: and scaling of them finite.
+MAX_PIXELS = 1e6
+
+
 class CameraFileError(ValueError):
     """The camera file cannot be read; the message says why, ``key`` names the key at fault."""
 
@@ -87,8 +92,10 @@ def camera_from_json(data: dict, source: str = "camera") -> Camera:
         T_ego_from_cam = mount_transform(metres, *(math.radians(a) for a in angles))
         K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
     for name, f in zip(names[:2], (fx, fy)):
-        if not f > 0:
-            raise CameraFileError(f"{source}: {name}: a focal length is positive, not {f:g}", name)
+        if not 0 < f <= MAX_PIXELS:
+            raise CameraFileError(
+                f"{source}: {name}: a focal length lies in (0, {MAX_PIXELS:g}] px, not {f:g}", name
+            )
     for name, c, size, side in zip(names[2:], (cx, cy), (width, height), ("width", "height")):
         if size is not None and not 0 <= c <= size:
             raise CameraFileError(
@@ -163,9 +170,10 @@ def _image_size(data: dict, source: str) -> tuple[int | None, int | None]:
         if value is None:
             continue
         v = _finite(value, key, source)
-        if v != int(v) or v < 1:
+        if v != int(v) or not 1 <= v <= MAX_PIXELS:
             raise CameraFileError(
-                f"{source}: {key}: the image's size is a positive whole number of pixels, "
+                f"{source}: {key}: the image's size is a whole number of pixels, 1 to "
+                f"{MAX_PIXELS:g}, "
                 f"not {value}",
                 key,
             )

@@ -71,6 +71,13 @@ def install_error_handlers(app: FastAPI) -> None:
             503, "the database is unavailable; try again shortly", headers={"Retry-After": "5"}
         )
 
+    @app.exception_handler(db_errors.DataError)
+    async def unstorable(request: Request, exc: Exception):
+        # A value the database refuses to hold (a NUL in text on PostgreSQL, a number past its
+        # range) that slipped past the checks: the caller's value, not a fault of the service.
+        log.warning("the database refused a value on %s %s", request.method, request.url.path)
+        return error_response(400, "a value in the request cannot be stored or looked up")
+
     # A connection refused, dropped or timed out (a restart, a failover): not the caller's
     # fault and not a bug; the pool reconnects by itself once the database is back.
     for kind in (db_errors.OperationalError, db_errors.InterfaceError,

@@ -5,12 +5,12 @@ fields are collected, so no upload is ever whole in memory or copied through a s
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator
 
 from python_multipart.exceptions import MultipartParseError
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from mapping_service.core.blob_store import BlobStore, BlobWriter, Hold, StoredBlob
+from mapping_service.core.blob_store import BlobStore, BlobWriter, Hold
 from mapping_service.core.errors import ApiError
 from mapping_service.segments.service import ReceivedUpload
 from mapping_service.segments.upload_checks import UploadRejectedError
@@ -118,11 +118,12 @@ async def receive_upload(
     store: BlobStore,
     limits: dict[str, int],
     hold: Hold,
-    discard: Callable[[StoredBlob], None],
 ) -> ReceivedUpload:
     """Parses the body. Each blob is held (``hold``) before it appears under its key. On any
-    error the blob being written is removed and ``discard`` is given each blob already
-    committed (which another segment or upload may share)."""
+    error the blob being written is removed; the caller discards what its holds hold.
+
+    The parser, and the blob writers behind it (which may wait on a disk or an S3 server),
+    run on a worker thread, one received chunk at a time, never on the event loop."""
     kind, params = parse_options_header(content_type or "")
     if kind != b"multipart/form-data" or b"boundary" not in params:
         raise UploadRejectedError(
@@ -135,13 +136,7 @@ async def receive_upload(
     parser = MultipartParser(params[b"boundary"], receiver.callbacks())
     try:
         async for chunk in body:
-            # Fed in slices, so that what follows the closing boundary is counted (the
-            # parser drops it silently) to within one slice.
-            for at in range(0, len(chunk), FEED_BYTES):
-                if receiver.ended:
-                    receiver.epilogue += len(chunk) - at
-                    break
-                parser.write(chunk[at : at + FEED_BYTES])
+            await asyncio.to_thread(_feed, parser, receiver, chunk)
             if receiver.epilogue > MAX_EPILOGUE_BYTES:
                 raise UploadRejectedError(
                     "body", f"more than {MAX_EPILOGUE_BYTES} bytes after the closing boundary"
@@ -152,16 +147,24 @@ async def receive_upload(
         for name, writer in receiver.finished:
             receiver.upload.blobs[name] = await asyncio.to_thread(writer.commit, hold)
     except MultipartParseError as err:
-        _clean(receiver, discard)
+        await asyncio.to_thread(_abort, receiver)
         raise UploadRejectedError("body", f"the multipart body is malformed ({err})") from None
     except BaseException:
-        _clean(receiver, discard)
+        await asyncio.shield(asyncio.to_thread(_abort, receiver))
         raise
     return receiver.upload
 
 
-def _clean(receiver: _Receiver, discard: Callable[[StoredBlob], None]) -> None:
+def _feed(parser: MultipartParser, receiver: _Receiver, chunk: bytes) -> None:
+    """One chunk, in slices, so that what follows the closing boundary is counted (the parser
+    drops it silently) to within one slice."""
+    for at in range(0, len(chunk), FEED_BYTES):
+        if receiver.ended:
+            receiver.epilogue += len(chunk) - at
+            return
+        parser.write(chunk[at : at + FEED_BYTES])
+
+
+def _abort(receiver: _Receiver) -> None:
     for w in receiver.writers:
         w.abort()
-    for blob in receiver.upload.blobs.values():
-        discard(blob)

@@ -55,7 +55,14 @@ def run_demo(args: argparse.Namespace) -> int:
         print(f"made an API key for the demo (shown once): {key}", flush=True)
     client = LaneMapClient(url, key)
     try:
-        client.wait_ready(timeout_s=120)
+        try:
+            alive = None if server is None else (lambda: server.poll() is None)
+            client.wait_ready(timeout_s=120, alive=alive)
+        except RuntimeError:
+            print("lanemap demo: its embedded service stopped at once: another 'lanemap serve' "
+                  "may use the same data dir (pass --data-dir DIR, or --url to use the running "
+                  "one)", file=sys.stderr)  # fmt: skip
+            return 1
         with tempfile.TemporaryDirectory() as tmp:
             req = SimulationRequest(Path(tmp), DEMO_PRESET, DEMO_SEED, frames=args.frames)
             folder = simulate(req)[0]

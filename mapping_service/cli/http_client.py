@@ -27,9 +27,15 @@ class LaneMapClient:
         except httpx.HTTPError:
             return False
 
-    def wait_ready(self, timeout_s: float = 60.0) -> None:
+    def wait_ready(self, timeout_s: float = 60.0, alive: Callable[[], bool] | None = None) -> None:
+        """Waits until the service answers ``/readyz``; ``alive`` (a server process this
+        client started) ends the wait early with a ``RuntimeError`` when it says False."""
         end = time.monotonic() + timeout_s
         while not self.ready():
+            if alive is not None and not alive():
+                raise RuntimeError(
+                    f"the service for {self.http.base_url} stopped before it was ready"
+                )
             if time.monotonic() > end:
                 raise TimeoutError(f"the service at {self.http.base_url} did not become ready")
             time.sleep(0.25)

@@ -56,6 +56,10 @@ def _serve(args: argparse.Namespace) -> int:
     from mapping_service.api.app import create_app
     from mapping_service.core.migrations import upgrade
 
+    if not args.no_workers and not _alone_on(settings.data_dir):
+        print(f"lanemap: another 'lanemap serve' uses {settings.data_dir.resolve()}; stop it "
+              "or give this one another --data-dir", file=sys.stderr)  # fmt: skip
+        return 2
     upgrade(settings.resolved_database_url)
     # Alone on its data, the embedded service removes every upload's leftovers at start; API
     # processes that share it with others only those untouched for an hour.
@@ -85,15 +89,39 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sweep(settings, older_than_s: float) -> None:
-    """What uploads that died mid-way left: temporary files, and holds on blobs."""
-    from mapping_service.core.blob_store import LocalBlobStore
-    from mapping_service.core.database import engine_for, session_factory
-    from mapping_service.segments.blob_refs import sweep_stale_holds
+#: The embedded service's lock on its data dir, held as long as the process lives.
+_DATA_LOCK = []
 
-    store = LocalBlobStore(settings.blob_dir)
-    parts = store.sweep_partial(older_than_s)
-    blobs = sweep_stale_holds(session_factory(engine_for(settings.resolved_database_url)), store)
+
+def _alone_on(data_dir: Path) -> bool:
+    """Takes the data dir's lock (a second embedded service would sweep the first one's
+    uploads away and enqueue its work twice); False if another process holds it."""
+    import fcntl
+
+    lock = (Path(data_dir) / "serve.lock").open("a")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.close()
+        return False
+    _DATA_LOCK.append(lock)
+    return True
+
+
+def _sweep(settings, older_than_s: float) -> None:
+    """What uploads that died mid-way left: temporary files, and holds on blobs (all of them
+    when the service is alone on its data, else those a day old)."""
+    from datetime import timedelta
+
+    from mapping_service.core.blob_store import blob_store_for
+    from mapping_service.core.database import engine_for, session_factory
+    from mapping_service.segments.blob_refs import STALE_HOLD, sweep_stale_holds
+
+    store = blob_store_for(settings)
+    parts = store.sweep_partial(older_than_s) if hasattr(store, "sweep_partial") else 0
+    sessions = session_factory(engine_for(settings.resolved_database_url))
+    age = timedelta(seconds=older_than_s) if older_than_s == 0 else STALE_HOLD
+    blobs = sweep_stale_holds(sessions, store, age)
     if parts or blobs:
         print(f"lanemap: removed {parts} unfinished upload file(s) and {blobs} blob(s) "
               "that no upload holds any more", file=sys.stderr)  # fmt: skip

@@ -15,6 +15,7 @@ from mapping_service.core.blob_store import BlobStore
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import REFUSE_TASK
 from mapping_service.core.tables import (
+    BlobHold,
     Calibration,
     DeviceCamera,
     LaneObservation,
@@ -35,8 +36,9 @@ class Forgotten:
     map_lanes: int
     #: One mapped segment per area to fuse again (send ``REFUSE_TASK`` for each, after commit).
     refuse_from: list[str]
-    #: Blobs no other segment holds (delete them after commit).
+    #: Their blobs, held by the deletion until ``finish`` removes those nothing else needs.
     blobs: list[str]
+    contributor_id: int = 0
 
 
 def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
@@ -75,20 +77,26 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
         s.min_lon = s.min_lat = s.max_lon = s.max_lat = s.path = None
     session.flush()
     blobs = sorted(k for k in keys if k)
+    # Held in this same transaction, so that a deletion cut off before its blobs went (the
+    # process died, the store was away) leaves holds that the sweep finishes later.
+    session.add_all(BlobHold(holder=forget_holder(contributor_id), blob_key=k) for k in blobs)
     seeds, covered = [], set()
     for n in sorted(neighbours, key=lambda s: s.id):
         if n.id not in covered:
             seeds.append(n.id)
             covered |= {s.id for s in fusion_repo.component(session, [n], [Status.MAPPED])}
-    return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, seeds, blobs)
+    return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, seeds, blobs, contributor_id)
+
+
+def forget_holder(contributor_id: int) -> str:
+    return f"forget:{contributor_id}"
 
 
 def finish(forgotten: Forgotten, sessions: sessionmaker[Session], store: BlobStore, dispatcher):
     """After the commit: the blobs nothing else refers to or holds deleted, and the areas
     queued for fusion."""
-    with unit_of_work(sessions) as session:
-        for key in forgotten.blobs:
-            blob_refs.discard(session, store, key)
+    holder = forget_holder(forgotten.contributor_id)
+    blob_refs.discard_all(sessions, store, forgotten.blobs, holder)
     for seg_id in forgotten.refuse_from:
         dispatcher.send(REFUSE_TASK, seg_id)
 

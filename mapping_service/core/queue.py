@@ -66,12 +66,14 @@ def make_celery(settings: Settings) -> Celery:
     return app
 
 
-def forget_delivered(broker_url: str) -> int:
+def clear_embedded_queues(broker_url: str) -> int:
     """The embedded broker (kombu's SQLAlchemy transport) keeps every delivered message, acked
     or not, as an invisible row, and never gives an unacknowledged one back. At the start of
-    the embedded service, when no worker runs, those rows are dropped (their segments are
-    re-enqueued from the database, the source of truth); returns how many. Other brokers
-    redeliver by themselves: nothing is done."""
+    the embedded service, when no worker runs, every message of the stage queues is dropped
+    (the segments' rows are the source of truth: ``reconcile`` sends each non-final one
+    again, once) and so is every delivered one of the other queues (what was waiting there
+    is kept). Returns how many rows went. Other brokers redeliver by themselves: nothing is
+    done."""
     if not broker_url.startswith("sqla+"):
         return 0
     engine = create_engine(broker_url.removeprefix("sqla+"))
@@ -79,9 +81,10 @@ def forget_delivered(broker_url: str) -> int:
         with engine.begin() as conn:
             if not inspect(conn).has_table("kombu_message"):
                 return 0
-            gone = conn.execute(
-                text("DELETE FROM kombu_message WHERE visible = :no"), {"no": False}
+            stages = text(
+                "DELETE FROM kombu_message WHERE visible = :no OR queue_id IN "
+                "(SELECT id FROM kombu_queue WHERE name IN ('calibration', 'lanes'))"
             )
-            return gone.rowcount or 0
+            return conn.execute(stages, {"no": False}).rowcount or 0
     finally:
         engine.dispose()

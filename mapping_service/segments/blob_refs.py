@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from datetime import timedelta
 
-from sqlalchemy import delete, func, or_, select, text
+from sqlalchemy import delete, or_, select, text
 from sqlalchemy.orm import Session, sessionmaker
 
 from mapping_service.core.blob_store import BlobStore
@@ -38,23 +38,23 @@ def hold(sessions: sessionmaker[Session], holder: str, key: str) -> None:
 
 def release(session: Session, holder: str) -> None:
     """Drops ``holder``'s holds, in the caller's transaction (the one that commits the rows
-    that now refer to its blobs)."""
+    that now refer to its blobs). Each key's lock is taken first, in key order, so that a
+    concurrent discard either sees the hold or, after this commits, the rows."""
+    keys = session.scalars(select(BlobHold.blob_key).where(BlobHold.holder == holder)).all()
+    for key in sorted(set(keys)):
+        _lock(session, key)
     session.execute(delete(BlobHold).where(BlobHold.holder == holder))
 
 
 def in_use(session: Session, key: str) -> bool:
-    rows = session.scalar(
-        select(func.count())
-        .select_from(Segment)
-        .where(or_(Segment.video_key == key, Segment.gps_key == key))
+    """Whether a segment, a drawn frame or a hold refers to ``key``: one statement, so one
+    snapshot (PostgreSQL's READ COMMITTED gives each statement its own)."""
+    referred = (
+        select(Segment.id).where(or_(Segment.video_key == key, Segment.gps_key == key)).exists()
     )
-    frames = session.scalar(
-        select(func.count()).select_from(SegmentFrame).where(SegmentFrame.blob_key == key)
-    )
-    holds = session.scalar(
-        select(func.count()).select_from(BlobHold).where(BlobHold.blob_key == key)
-    )
-    return bool(rows or frames or holds)
+    drawn = select(SegmentFrame.id).where(SegmentFrame.blob_key == key).exists()
+    held = select(BlobHold.id).where(BlobHold.blob_key == key).exists()
+    return bool(session.scalar(select(or_(referred, drawn, held))))
 
 
 def discard(session: Session, store: BlobStore, key: str, holder: str | None = None) -> bool:
@@ -69,16 +69,37 @@ def discard(session: Session, store: BlobStore, key: str, holder: str | None = N
     return True
 
 
-def sweep_stale_holds(sessions: sessionmaker[Session], store: BlobStore) -> int:
-    """Releases the holds of uploads that died mid-way (older than ``STALE_HOLD``) and removes
-    their blobs that nothing else refers to; returns how many blobs were removed."""
-    with unit_of_work(sessions) as session:
-        stale = session.scalars(
-            select(BlobHold).where(BlobHold.created_at < utcnow() - STALE_HOLD)
+def discard_all(
+    sessions: sessionmaker[Session], store: BlobStore, keys, holder: str | None = None
+) -> int:
+    """``discard`` for each key, in key order, each in a short transaction of its own (a
+    remote delete holds no lock on the others); returns how many blobs were removed."""
+    removed = 0
+    for key in sorted(set(keys)):
+        with unit_of_work(sessions) as session:
+            removed += discard(session, store, key, holder)
+    return removed
+
+
+def held_by(sessions: sessionmaker[Session], holder: str) -> list[str]:
+    with sessions() as session:
+        return list(session.scalars(select(BlobHold.blob_key).where(BlobHold.holder == holder)))
+
+
+def sweep_stale_holds(
+    sessions: sessionmaker[Session], store: BlobStore, older_than: timedelta = STALE_HOLD
+) -> int:
+    """Releases the holds of uploads (and deletions) that died mid-way, older than
+    ``older_than``, and removes their blobs that nothing else refers to; returns how many
+    blobs were removed."""
+    with sessions() as session:
+        stale = session.execute(
+            select(BlobHold.holder, BlobHold.blob_key).where(
+                BlobHold.created_at < utcnow() - older_than
+            )
         ).all()
-        removed = 0
-        for h in stale:
-            session.delete(h)
-            session.flush()
-            removed += discard(session, store, h.blob_key)
+    removed = 0
+    for holder, key in sorted(stale, key=lambda h: h[1]):
+        with unit_of_work(sessions) as session:
+            removed += discard(session, store, key, holder)
     return removed

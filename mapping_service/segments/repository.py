@@ -114,8 +114,9 @@ def calibration(session: Session, segment_id: str) -> Calibration | None:
 
 
 def device_calibration(session: Session, contributor_id: int, device_id: str) -> Calibration | None:
-    """The newest calibration with a focal length of another segment of the same device."""
-    return session.scalar(
+    """The newest calibration with a focal length fitted for another segment of the same
+    device (a known camera given by hand is not borrowed: it may have been taken back)."""
+    rows = session.scalars(
         select(Calibration)
         .join(Segment, Segment.id == Calibration.segment_id)
         .where(
@@ -124,8 +125,9 @@ def device_calibration(session: Session, contributor_id: int, device_id: str) ->
             Calibration.verdict.in_((Verdict.CALIBRATED, Verdict.LOW_CONFIDENCE)),
         )
         .order_by(Calibration.created_at.desc())
-        .limit(1)
+        .limit(50)
     )
+    return next((r for r in rows if (r.result or {}).get("camera_source") != "known"), None)
 
 
 def replace_observations(

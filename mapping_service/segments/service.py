@@ -112,9 +112,8 @@ def accept_upload(
             accepted = _record(session, contributor_id, upload, checked, idempotency_key, holder)
             blob_refs.release(session, holder)
     except BaseException:
-        with unit_of_work(sessions) as session:
-            for blob in upload.blobs.values():
-                blob_refs.discard(session, store, blob.key, holder)
+        held = {b.key for b in upload.blobs.values()} | set(blob_refs.held_by(sessions, holder))
+        blob_refs.discard_all(sessions, store, held, holder)
         raise
     if dispatcher is not None and not accepted.duplicate:
         try:
@@ -162,8 +161,14 @@ def _record(session, contributor_id, upload, checked: CheckedUpload, idempotency
     try:
         with session.begin_nested():
             session.flush()
-    except IntegrityError:  # the same upload, accepted by a concurrent request meanwhile
+    except IntegrityError:  # the same upload or key, accepted by a concurrent request meanwhile
         earlier = repo.find_by_content(session, contributor_id, content)
+        if earlier is None and idempotency_key:
+            earlier = repo.find_by_idempotency_key(session, contributor_id, idempotency_key)
+            if earlier is not None and earlier.content_sha256 != content:
+                raise IdempotencyConflictError(
+                    "this Idempotency-Key was used for a different upload; use a new key"
+                ) from None
         if earlier is None:
             raise
         return Accepted(earlier, duplicate=True)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import uuid
 from datetime import timedelta
 
 import numpy as np
@@ -106,18 +107,23 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         for j, lane in enumerate(found[-1]):
             rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
         ctx.progress(segment_id, chain[c] + 1, n_frames)
-    drawn, holder = [], f"frames:{segment_id}"
+    # This run's own holder: a retried or redelivered run of the segment holds its own frames.
+    drawn, holder = [], f"frames:{segment_id}:{uuid.uuid4().hex[:12]}"
 
     def hold(key: str) -> None:
         blob_refs.hold(ctx.sessions, holder, key)
 
-    for i in pick_frames([len(f) for f in found]):
-        c = detected[i]
-        img = draw_lanes(frames[c], found[i], K, camera.T_cam_from_ego)
-        n = len(found[i])
-        drawn.append(
-            store_frame(ctx.store, segment_id, int(chain[c]), chain[c] / fps, img, n, hold)
+    try:
+        for i in pick_frames([len(f) for f in found]):
+            c = detected[i]
+            img = draw_lanes(frames[c], found[i], K, camera.T_cam_from_ego)
+            t_s, n = chain[c] / fps, len(found[i])
+            drawn.append(store_frame(ctx.store, segment_id, int(chain[c]), t_s, img, n, hold))
+    except BaseException:  # the frames drawn so far go, unless another run has the same bytes
+        blob_refs.discard_all(
+            ctx.sessions, ctx.store, blob_refs.held_by(ctx.sessions, holder), holder
         )
+        raise
     with unit_of_work(ctx.sessions) as s:
         seg = repo.get(s, segment_id, lock=True)
         ended = "missing" if seg is None else seg.status if seg.status in FINAL else None
@@ -128,9 +134,7 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
             stale = repo.replace_frames(s, segment_id, drawn)
             repo.set_status(s, segment_id, Status.DETECTING, n_frames, n_frames)
         blob_refs.release(s, holder)
-    with unit_of_work(ctx.sessions) as s:  # the frames nothing holds any more
-        for key in set(stale):
-            blob_refs.discard(s, ctx.store, key)
+    blob_refs.discard_all(ctx.sessions, ctx.store, stale)  # the frames nothing holds any more
     if ended is not None:
         return ended
     log.info("%d lane observations in %d detected frames", len(rows), len(detected))

@@ -13,14 +13,18 @@ log = logging.getLogger(__name__)
 
 
 def _reconcile_forever(stop: threading.Event, period_s: float) -> None:
+    from mapping_service.segments.blob_refs import sweep_stale_holds
     from mapping_service.workers.context import worker_context
     from mapping_service.workers.tasks import reconcile
 
     while not stop.wait(period_s):
         try:
-            ids = reconcile(worker_context())
+            ctx = worker_context()
+            ids = reconcile(ctx)
             if ids:
                 log.warning("re-enqueued %d stuck segment(s): %s", len(ids), ", ".join(ids))
+            if gone := sweep_stale_holds(ctx.sessions, ctx.store):
+                log.warning("removed %d blob(s) that died uploads or deletions held", gone)
         except Exception:  # the database may be briefly away; try again next period
             log.exception("reconciling failed")
 
@@ -66,16 +70,16 @@ def recover_embedded() -> list[str]:
     was cut off by the last stop (a SIGKILL leaves its task unacknowledged, and the embedded
     broker never redelivers it): each is enqueued again now rather than after
     ``stuck_after_s``. Returns their ids."""
-    from mapping_service.core.queue import forget_delivered
+    from mapping_service.core.queue import clear_embedded_queues
     from mapping_service.workers.context import worker_context
     from mapping_service.workers.tasks import reconcile
 
     ctx = worker_context()
-    dropped = forget_delivered(ctx.settings.resolved_broker_url)
+    dropped = clear_embedded_queues(ctx.settings.resolved_broker_url)
     ids = reconcile(ctx, stuck_after_s=0)
     if ids or dropped:
-        log.warning("at start: %d segment(s) enqueued again (%s); %d delivered message(s) "
-                    "dropped", len(ids), ", ".join(ids), dropped)  # fmt: skip
+        log.warning("at start: %d segment(s) enqueued again (%s); %d message(s) of the last "
+                    "run dropped", len(ids), ", ".join(ids), dropped)  # fmt: skip
     return ids
 
 

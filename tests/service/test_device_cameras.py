@@ -245,3 +245,27 @@ def test_deleting_a_contributors_data_forgets_their_device_cameras(service, simu
     assert service.client.delete("/contributors/me/data", headers=service.auth()).status_code == 202
     r = service.client.get("/devices/cam-9/camera", headers=service.auth())
     assert r.status_code == 404
+
+
+def test_a_camera_taken_back_is_not_borrowed_by_the_devices_next_segments(service, simulated):
+    """After DELETE, a drive of the device that never turns is fitted (and abstains), not given
+    the taken-back camera through a segment that had it."""
+    known = json.loads((simulated.folders[0] / "calibration.json").read_text())
+    assert put(service, "dashcam-2", known).status_code == 200
+    first = upload(service, simulated.folders[0], device_id="dashcam-2")
+    assert run_calibration(service.ctx, first) == "calibrated"
+    r = service.client.delete("/devices/dashcam-2/camera", headers=service.auth())
+    assert r.status_code == 204
+    second = upload(service, simulated.folders[1], device_id="dashcam-2")
+    assert run_calibration(service.ctx, second) != "calibrated" or (
+        service.client.get(f"/segments/{second}/intrinsics", headers=service.auth()).json()[
+            "camera_source"
+        ]
+        == "segment"
+    )
+
+
+def test_a_device_id_that_cannot_be_stored_is_a_422_on_every_method(service):
+    for method in ("GET", "DELETE"):
+        r = service.client.request(method, "/devices/cam%00x/camera", headers=service.auth())
+        assert r.status_code == 422 and r.json()["field"] == "device_id", (method, r.text)

@@ -253,6 +253,12 @@ def test_a_sigkill_of_the_embedded_service_loses_nothing(live, corner, tmp_path)
         first.kill()  # SIGKILL: no shutdown of any kind
         first.wait(timeout=30)
     assert list(tmp_blobs.glob("*.part"))  # what the kill left
+    eng = make_engine(env.database_url)
+    with eng.connect() as c:  # cut off in the middle of its lane stage
+        cut = c.execute(text("SELECT status, stage_done, stage_total FROM segments WHERE id = :i"),
+                        {"i": seg_id}).one()  # fmt: skip
+    eng.dispose()
+    assert cut[0] == "detecting" and cut[1] < cut[2], cut
     env.start("embedded-again", *serve)
     client.wait_ready(timeout_s=60)
     assert not list(tmp_blobs.glob("*.part")), env.log("embedded-again")

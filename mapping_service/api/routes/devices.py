@@ -116,9 +116,14 @@ CAMERA_BODY = {
 }
 
 
-def _owner(request: Request, session: Session, contributor_id: int | None) -> int:
-    """Whose device it is: the key's own contributor, or (``admin`` keys) the one named."""
+def _owner(request: Request, session: Session, contributor_id: int | None, device_id: str) -> int:
+    """Whose device it is: the key's own contributor, or (``admin`` keys) the one named; a
+    device id that cannot be stored (control characters, NUL) is a 422 on every method."""
     who = require_contributor(request, session)
+    try:
+        cameras.check_device_id(device_id)
+    except cameras.DeviceCameraError as err:
+        raise ApiError(422, str(err), err.field) from None
     if contributor_id is None or contributor_id == who.id:
         return who.id
     if not allows(who, "admin"):
@@ -145,7 +150,7 @@ def _missing(device_id: str) -> ApiError:
     description="The device's segments calibrated from now on take this camera (scaled to "
     "their video where it gives another `width`/`height` of the same shape) instead of "
     "fitting one, so even a drive that never turns gets its lanes; their intrinsics say "
-    f"`camera_source: device`. Replaces the one before. {FORMAT}. A bad camera is a 422 "
+    f"`camera_source: known`. Replaces the one before. {FORMAT}. A bad camera is a 422 "
     "whose `field` names the key at fault.",
     openapi_extra={"requestBody": CAMERA_BODY},
 )  # fmt: skip
@@ -156,7 +161,7 @@ def put_device_camera(
     camera: Annotated[dict[str, Any], Body()],
     contributor_id: ContributorId = None,
 ) -> DeviceCameraOut:
-    owner = _owner(request, session, contributor_id)
+    owner = _owner(request, session, contributor_id, device_id)
     try:
         row = cameras.set_camera(session, owner, device_id, camera)
     except CameraFileError as err:
@@ -174,7 +179,9 @@ def put_device_camera(
 def get_device_camera(
     device_id: DeviceId, request: Request, session: SessionDep, contributor_id: ContributorId = None
 ) -> DeviceCameraOut:
-    row = cameras.get_camera(session, _owner(request, session, contributor_id), device_id)
+    row = cameras.get_camera(
+        session, _owner(request, session, contributor_id, device_id), device_id
+    )
     if row is None:
         raise _missing(device_id)
     return _out(row)
@@ -183,11 +190,13 @@ def get_device_camera(
 @router.delete(
     "/devices/{device_id}/camera", status_code=204, response_class=Response, responses=ERRORS,
     summary="forget the known camera of one of your devices",
-    description="Segments calibrated with it keep it; later ones are fitted again.",
+    description="Segments calibrated with it keep it; later ones are fitted again (a known "
+    "camera is never borrowed as a fit by the device's other segments).",
 )  # fmt: skip
 def delete_device_camera(
     device_id: DeviceId, request: Request, session: SessionDep, contributor_id: ContributorId = None
 ) -> Response:
-    if not cameras.delete_camera(session, _owner(request, session, contributor_id), device_id):
+    owner = _owner(request, session, contributor_id, device_id)
+    if not cameras.delete_camera(session, owner, device_id):
         raise _missing(device_id)
     return Response(status_code=204)

@@ -3,6 +3,7 @@ serialize; the rules are in ``segment_service``, the queries in ``segment_reposi
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import uuid
 
@@ -25,7 +26,6 @@ from mapping_service.api.schemas import (
 from mapping_service.api.upload_stream import MAX_TEXT_BYTES, receive_upload
 from mapping_service.contributors.keys import allows
 from mapping_service.core.blob_store import BlobTooLargeError
-from mapping_service.core.database import unit_of_work
 from mapping_service.core.errors import ApiError
 from mapping_service.map.service import collection_json
 from mapping_service.segments import blob_refs
@@ -92,11 +92,10 @@ def _holds(st: ServiceState, holder: str):
     def hold(key: str) -> None:
         blob_refs.hold(st.sessions, holder, key)
 
-    def discard(blob) -> None:
-        with unit_of_work(st.sessions) as session:
-            blob_refs.discard(session, st.store, blob.key, holder)
+    def drop() -> None:  # everything the upload holds, each unless another needs it
+        blob_refs.discard_all(st.sessions, st.store, blob_refs.held_by(st.sessions, holder), holder)
 
-    return hold, discard
+    return hold, drop
 
 
 @router.post(
@@ -126,10 +125,14 @@ async def upload_segment(
     else:
         body = _counted(body, st.limits, key_id)
     holder = uuid.uuid4().hex  # the segment's id, if it is accepted
-    hold, discard = _holds(st, holder)
-    upload = await receive_upload(
-        request.headers.get("content-type", ""), body, st.store, limits, hold, discard
-    )
+    hold, drop = _holds(st, holder)
+    try:
+        upload = await receive_upload(
+            request.headers.get("content-type", ""), body, st.store, limits, hold
+        )
+    except BaseException:
+        await asyncio.shield(run_in_threadpool(drop))
+        raise
     accepted: Accepted = await run_in_threadpool(
         _accept, st, contributor_id, upload, idempotency_key, holder
     )

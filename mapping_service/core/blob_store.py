@@ -86,6 +86,20 @@ class BlobStore(Protocol):
     def delete(self, key: str) -> None: ...
 
 
+def admit(writer, n: int) -> None:
+    """Counts ``n`` more bytes into a writer with ``error``, ``size``, ``max_bytes`` and
+    ``abort``: an error its thread met (a full disk, a refused part) or passing the size limit
+    aborts it now, not at the end of the body."""
+    if writer.error is not None:
+        error = writer.error
+        writer.abort()
+        raise error
+    writer.size += n
+    if writer.max_bytes is not None and writer.size > writer.max_bytes:
+        writer.abort()
+        raise BlobTooLargeError(writer.max_bytes)
+
+
 def write_all(writer: BlobWriter, chunks: Iterable[bytes], hold: Hold | None) -> StoredBlob:
     """Every chunk through ``writer`` and the blob committed; aborted if anything fails."""
     try:
@@ -138,14 +152,7 @@ class LocalBlobWriter:
                     self.error = _storage_error(err)
 
     def write(self, chunk: bytes) -> None:
-        if self.error is not None:  # the disk filled up: stop now, not at the end of the body
-            error = self.error
-            self.abort()
-            raise error
-        self.size += len(chunk)
-        if self.max_bytes is not None and self.size > self.max_bytes:
-            self.abort()
-            raise BlobTooLargeError(self.max_bytes)
+        admit(self, len(chunk))
         self.queue.put(chunk if isinstance(chunk, bytes) else bytes(chunk))
 
     def _stop(self) -> None:

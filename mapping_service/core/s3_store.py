@@ -26,12 +26,12 @@ from botocore.config import Config
 from botocore.exceptions import BotoCoreError, ClientError
 
 from mapping_service.core.blob_store import (
-    BlobTooLargeError,
     Hold,
     LocalBlobStore,
     PutsThroughWriter,
     StorageFullError,
     StoredBlob,
+    admit,
 )
 
 #: S3 refuses parts under 5 MiB (but the last) and more than 10,000 parts: 80 GB at most.
@@ -91,14 +91,7 @@ class S3BlobWriter:
                 self.error = _storage_error(err)
 
     def write(self, chunk: bytes) -> None:
-        if self.error is not None:  # the store refused a part: stop now, not at the end
-            error = self.error
-            self.abort()
-            raise error
-        self.size += len(chunk)
-        if self.max_bytes is not None and self.size > self.max_bytes:
-            self.abort()
-            raise BlobTooLargeError(self.max_bytes)
+        admit(self, len(chunk))
         self.buffer += chunk
         if len(self.buffer) >= PART_BYTES:
             self.queue.put(bytes(self.buffer))

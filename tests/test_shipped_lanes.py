@@ -1,6 +1,6 @@
 """The lane network shipped in the repository loads through ``model.inference`` (no path
 given) and finds the lanes of a short town drive it never saw (the ``corner`` segment, seed
-960; the lane network trained on seeds 100-105 and 110-113), scored with the OpenLane metric
+960; the lane network trained on seeds 200-237), scored with the OpenLane metric
 against the simulator's ground truth with the true camera."""
 
 import json
@@ -12,8 +12,8 @@ from model.inference import DEFAULT_LANES_CHECKPOINT, NetworkLaneDetector, read_
 from model.openlane_files import read_ground_truth
 from model.openlane_metric import Lane, aggregate, score_frame
 
-#: Measured on this segment when the checkpoint was shipped: F1 0.228, x error near 1.50 m,
-#: z error near 0.129 m (far from the issue's targets; see README). The bar is a baseline
+#: Measured on this segment when the checkpoint was shipped: F1 0.193, x error near 1.24 m,
+#: z error near 0.18 m (its benchmark, on 24 held-out segments, is better: see README). The bar is a baseline
 #: computed here, which a network that learned nothing does not pass: four straight lines at
 #: the nominal lane width (3.5 m) on flat ground, in every frame (F1 0.087, x error near
 #: 2.56 m on this segment). A network must find twice its F1, place what it finds closer,

@@ -13,11 +13,11 @@ from model.openlane_files import read_ground_truth
 from model.openlane_metric import Lane, aggregate, score_frame
 
 #: Measured on this segment when the checkpoint was shipped: F1 0.193, x error near 1.24 m,
-#: z error near 0.18 m (its benchmark, on 24 held-out segments, is better: see README). The bar is a baseline
-#: computed here, which a network that learned nothing does not pass: four straight lines at
-#: the nominal lane width (3.5 m) on flat ground, in every frame (F1 0.087, x error near
-#: 2.56 m on this segment). A network must find twice its F1, place what it finds closer,
-#: and put lanes at the right height.
+#: z error near 0.18 m (its benchmark, on 24 held-out segments, is better: see README). The
+#: bar is a baseline computed here, which a network that learned nothing does not pass: four
+#: straight lines at the nominal lane width (3.5 m) on flat ground, in every frame (F1 0.087,
+#: x error near 2.56 m on this segment). A network must find twice its F1, place what it
+#: finds closer, and put lanes at the right height.
 BASELINE_LANE_WIDTH_M = 3.5
 MIN_F1_OVER_BASELINE = 2.0
 MAX_Z_NEAR_M = 0.20

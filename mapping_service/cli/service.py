@@ -120,7 +120,7 @@ def _sweep(settings, older_than_s: float) -> None:
     store = blob_store_for(settings)
     parts = store.sweep_partial(older_than_s) if hasattr(store, "sweep_partial") else 0
     sessions = session_factory(engine_for(settings.resolved_database_url))
-    age = timedelta(seconds=older_than_s) if older_than_s == 0 else STALE_HOLD
+    age = timedelta(0) if older_than_s == 0 else STALE_HOLD
     blobs = sweep_stale_holds(sessions, store, age)
     if parts or blobs:
         print(f"lanemap: removed {parts} unfinished upload file(s) and {blobs} blob(s) "

@@ -18,7 +18,7 @@ from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import CALIBRATE_TASK, Dispatcher
 from mapping_service.core.settings import PIPELINE_VERSION
 from mapping_service.core.tables import Segment
-from mapping_service.segments import blob_refs
+from mapping_service.segments import blob_refs, device_cameras
 from mapping_service.segments import repository as repo
 from mapping_service.segments.status import Status
 from mapping_service.segments.upload_checks import (
@@ -83,8 +83,12 @@ def check_upload(store: BlobStore, upload: ReceivedUpload, limits: VideoLimits |
         if name not in upload.blobs:
             raise UploadRejectedError(name, "this part of the form is missing")
     video, gps = upload.blobs["video"], upload.blobs["gps"]
-    for name in ("device_id", "recorded_at"):
-        check_text_field(name, upload.fields.get(name))
+    if device := upload.fields.get("device_id"):  # the one rule for a device id
+        try:
+            device_cameras.check_device_id(device)
+        except device_cameras.DeviceCameraError as err:
+            raise UploadRejectedError("device_id", str(err)) from None
+    check_text_field("recorded_at", upload.fields.get("recorded_at"))
     recorded_at = _recorded_at(upload.fields.get("recorded_at"))
     info = probe_video(store.local_path(video.key), limits)
     check_track(store.local_path(gps.key), info, recorded_at)

@@ -238,3 +238,9 @@ def test_the_access_log_never_holds_a_query_string():
     assert NoQueryFilter().filter(record)
     assert "lm_secret" not in record.getMessage()
     assert record.getMessage() == '127.0.0.1:5 - "GET /map/lanes HTTP/1.1" 401'
+
+
+def test_a_device_id_longer_than_its_column_is_refused_by_field(service, segment):  # noqa: F811
+    r = post(service, *segment, device_id="c" * 201)
+    assert r.status_code == 422 and r.json()["field"] == "device_id", r.text
+    assert blob_files(service.settings) == [] and row_count(service, "segments") == 0

@@ -113,15 +113,21 @@ class Depth3DLane(nn.Module):
         depth: torch.Tensor,
         K: torch.Tensor,
         T_cam_from_ego: torch.Tensor,
+        select: torch.Tensor | None = None,
     ) -> LaneHeadOutput:
         """``image (B, 3, H, W)`` in [0, 1] at the config's size, ``depth (B, 1, H, W)``
-        metres, ``K (B, 3, 3)`` at that size, ``T_cam_from_ego (B, 4, 4)``."""
+        metres, ``K (B, 3, 3)`` at that size, ``T_cam_from_ego (B, 4, 4)``. With ``select
+        (B, S)`` anchor indices (training: ``lane_targets.training_selection``) the features
+        and heads are computed for those anchors only, and the outputs are ``(B, S, ...)``."""
         cfg = self.config
         H, W = image.shape[-2:]
+        feat_x, feat_z = self.feat_x, self.feat_z
+        if select is not None:
+            feat_x, feat_z = feat_x[select], feat_z[select]
         # Named scopes for the profiler (benchmarks/lane_training_speed.py); free otherwise.
         with record_function("front view"):
             fv = self.fv_proj(self.fv((image - 0.45) / 0.225)[-1])
-            args = (self.feat_x, self.feat_y, self.feat_z)
+            args = (feat_x, self.feat_y, feat_z)
             feats = [front_view_features(fv, *args, K, T_cam_from_ego, (W, H))]
         if cfg.use_bev:
             with record_function("point cloud"):
@@ -129,7 +135,7 @@ class Depth3DLane(nn.Module):
             with record_function("bev"):
                 bev = self.bev_proj(self.bev(self.pillars(cloud))[-1])
                 g = cfg.grid
-                feats.append(bev_features(bev, self.feat_x, self.feat_y, g.x_range, g.y_range))
+                feats.append(bev_features(bev, feat_x, self.feat_y, g.x_range, g.y_range))
         with record_function("heads"):
             per_anchor = torch.cat(feats, -1).flatten(2)  # (B, M, N_feat * C)
             return LaneHeadOutput(

@@ -22,6 +22,7 @@ from geometry.openlane import ego_from_openlane_extrinsic
 from geometry.transforms import se3_inverse
 from model.depth_net import DepthNet, depth_from_disparity
 from model.lane_anchors import ANCHOR_Y
+from model.lane_augment import Augmentation, mirror_sample, photometric
 from model.lane_targets import LaneTargets, lane_targets
 from model.openlane_files import read_ground_truth
 from model.segment_data import decode_video, find_segments
@@ -86,8 +87,18 @@ def openlane_samples(images: Path, annotations: Path, size: tuple[int, int]) -> 
 class LaneDataset(Dataset):
     """Tensors for ``model.depth3dlane``: image, depth, K, T_cam_from_ego and the targets."""
 
-    def __init__(self, samples: list[LaneSample], depth_net: DepthNet, batch: int = 8):
+    def __init__(
+        self,
+        samples: list[LaneSample],
+        depth_net: DepthNet,
+        batch: int = 8,
+        augment: Augmentation | None = None,
+        seed: int = 0,
+    ):
+        """``augment``: mirror and jitter each sample as it is read (training only)."""
         self.samples = samples
+        self.augment = augment
+        self.generator = torch.Generator().manual_seed(seed)
         self.depths = []
         depth_net.eval()
         with torch.no_grad():
@@ -100,13 +111,22 @@ class LaneDataset(Dataset):
 
     def __getitem__(self, i: int) -> tuple[dict[str, torch.Tensor], LaneTargets]:
         s = self.samples[i]
+        image, depth, K, T = _image(s), self.depths[i], s.K, s.T_cam_from_ego
+        lanes, categories = s.lanes, s.categories
+        aug, g = self.augment, self.generator
+        if aug is not None:
+            if float(torch.rand((), generator=g)) < aug.mirror_probability:
+                image, depth, K, T, lanes, categories = mirror_sample(
+                    image, depth, K, T, lanes, categories
+                )
+            image = photometric(image, aug, g)
         inputs = {
-            "image": _image(s),
-            "depth": self.depths[i],
-            "K": torch.tensor(s.K, dtype=torch.float32),
-            "T_cam_from_ego": torch.tensor(s.T_cam_from_ego, dtype=torch.float32),
+            "image": image,
+            "depth": depth,
+            "K": torch.tensor(K, dtype=torch.float32),
+            "T_cam_from_ego": torch.tensor(T, dtype=torch.float32),
         }
-        return inputs, lane_targets(s.lanes, s.categories, ANCHOR_Y)
+        return inputs, lane_targets(lanes, categories, ANCHOR_Y)
 
 
 def _image(s: LaneSample) -> torch.Tensor:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from model.lane_targets import LaneTargets, assign
+from model.lane_targets import Assignment, LaneTargets, assign
 
 ALPHA, GAMMA = 0.25, 2.0
 
@@ -52,13 +52,21 @@ def lane_loss(
     targets: list[LaneTargets],
     generator: torch.Generator | None = None,
     cls_weight: float = 1.0,
+    assignments: list[Assignment] | None = None,
 ) -> LaneLossBreakdown:
     """The batch's mean loss; ``anchor_x, anchor_z (M, N)``; one ``LaneTargets`` per image.
     ``cls_weight`` scales the focal term in the total (Anchor3DLane weighs every term 1; the
-    breakdown's parts are unweighted)."""
+    breakdown's parts are unweighted).
+
+    With ``assignments`` (one per image, made beforehand), the outputs and the anchors
+    ``(B, S, N)`` are those of ``lane_targets.training_selection``: only the anchors the loss
+    reads."""
     parts = {"cls": [], "x": [], "z": [], "vis": []}
     for b, tg in enumerate(targets):
-        a = assign(anchor_x, anchor_z, tg, generator)
+        if assignments is None:
+            a, ax, az = assign(anchor_x, anchor_z, tg, generator), anchor_x, anchor_z
+        else:
+            a, ax, az = assignments[b], anchor_x[b], anchor_z[b]
         idx = torch.cat([a.positive, a.negative])
         labels = torch.cat([tg.label[a.positive_lane], torch.zeros_like(a.negative)])
         n_pos = max(1, len(a.positive))
@@ -66,8 +74,8 @@ def lane_loss(
         if len(a.positive) == 0:
             continue
         vis = tg.vis[a.positive_lane]
-        x = anchor_x[a.positive] + out.dx[b, a.positive]
-        z = anchor_z[a.positive] + out.dz[b, a.positive]
+        x = ax[a.positive] + out.dx[b, a.positive]
+        z = az[a.positive] + out.dz[b, a.positive]
         visible = vis.sum().clamp_min(1.0)
         parts["x"].append(((x - tg.x[a.positive_lane]).abs() * vis).sum() / visible)
         parts["z"].append(((z - tg.z[a.positive_lane]).abs() * vis).sum() / visible)

@@ -113,3 +113,20 @@ def assign(
     order = torch.randperm(len(others), generator=generator)
     negative = others[order[: NEGATIVES * G]]
     return Assignment(positive, torch.cat(lane), negative)
+
+
+def training_selection(assignments: list[Assignment]) -> tuple[torch.Tensor, list[Assignment]]:
+    """The anchors a training step's loss reads, so the network can skip the others: ``(B,
+    S)`` anchor indices per image (each image's positives, then its negatives, padded with its
+    last index) and each assignment re-indexed into its image's row."""
+    rows = [torch.cat([a.positive, a.negative]) for a in assignments]
+    S = max(1, max(len(r) for r in rows))
+    select = torch.zeros(len(rows), S, dtype=torch.long)
+    local = []
+    for b, (a, r) in enumerate(zip(assignments, rows)):
+        if len(r):
+            select[b, : len(r)] = r
+            select[b, len(r) :] = r[-1]
+        P = len(a.positive)
+        local.append(Assignment(torch.arange(P), a.positive_lane, torch.arange(P, len(r))))
+    return select, local

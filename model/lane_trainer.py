@@ -20,9 +20,11 @@ from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT
 from model.depth3dlane import Depth3DLane, lane_net_config
 from model.depth_trainer import load_run as load_depth_run
 from model.lane_anchors import ANCHOR_Y
+from model.lane_augment import Augmentation
 from model.lane_data import LaneDataset, collate, simulator_samples
 from model.lane_loss import lane_loss
 from model.lane_offset_field import offset_field_loss
+from model.lane_targets import assign, training_selection
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,11 @@ class LaneTrainingConfig:
     #: alone). The class head itself sees only this term, so Adam's steps there do not shrink.
     cls_weight: float = 1.0
     offset_weight: float = 1.0  # the auxiliary offset field's, where the net has one
+    #: Features and heads only for the anchors the loss reads (the positives and sampled
+    #: negatives, ``lane_targets.training_selection``): the same loss and gradients, a
+    #: cheaper step (benchmarks/lane_training_speed.py).
+    selected_anchors: bool = True
+    augment: bool = True  # mirror and photometric jitter (``model.lane_augment``)
 
 
 def lane_training_config(net: str) -> LaneTrainingConfig:
@@ -109,6 +116,19 @@ def load_run(path: Path) -> LaneRun:
     return run
 
 
+def forward_and_loss(net: Depth3DLane, inputs: dict, targets, generator, cfg: LaneTrainingConfig):
+    """One training forward pass and its loss (all anchors, or only those the loss reads)."""
+    if not cfg.selected_anchors:
+        outputs = net(**inputs)
+        loss = lane_loss(outputs, net.anchor_x, net.anchor_z, targets, generator, cfg.cls_weight)
+        return outputs, loss
+    assignments = [assign(net.anchor_x, net.anchor_z, tg, generator) for tg in targets]
+    select, local = training_selection(assignments)
+    outputs = net(**inputs, select=select)
+    ax, az = net.anchor_x[select], net.anchor_z[select]
+    return outputs, lane_loss(outputs, ax, az, targets, None, cfg.cls_weight, local)
+
+
 def train(
     data: Path,
     out: Path,
@@ -119,18 +139,30 @@ def train(
     resume: bool = False,
     max_steps: int | None = None,
     progress: Callable[[int, dict], None] | None = None,
+    init: Path | None = None,
+    every: int | None = None,
 ) -> LaneRun:
     """Train on the frames of every segment under ``data`` (with ``lanes/`` ground truth);
-    checkpoint to ``out`` after each epoch and every 200 steps; log to ``out``.log.jsonl."""
-    run = load_run(out) if resume and Path(out).exists() else new_run(lane_training_config(config))
+    checkpoint to ``out`` after each epoch and every 200 steps; log to ``out``.log.jsonl.
+    ``init``: a new run (its own schedule from step 0) starting from these weights."""
+    if resume and Path(out).exists():
+        run = load_run(out)
+    else:
+        run = new_run(lane_training_config(config))
+        if init is not None:
+            start = load_run(init)
+            if start.config.net != run.config.net:
+                raise ValueError(f"{init} is a {start.config.net} network, not {config}")
+            run.net.load_state_dict(start.net.state_dict())
     cfg = run.config
-    if epochs is not None or batch_size is not None:
-        given = {"epochs": epochs or cfg.epochs, "batch_size": batch_size or cfg.batch_size}
-        cfg = LaneTrainingConfig(**{**asdict(cfg), **given})
-        run.config = cfg
+    given = {"epochs": epochs, "batch_size": batch_size, "every": every}
+    given = {k: v for k, v in given.items() if v is not None}
+    if given:
+        cfg = run.config = LaneTrainingConfig(**{**asdict(cfg), **given})
     depth_net = load_depth_run(depth_checkpoint or DEFAULT_DEPTH_CHECKPOINT).depth_net
     samples = simulator_samples(Path(data), run.net.config.size, cfg.every)
-    dataset = LaneDataset(samples, depth_net)
+    dataset = LaneDataset(samples, depth_net, augment=Augmentation() if cfg.augment else None,
+                          seed=run.step)  # fmt: skip
     loader = DataLoader(
         dataset, batch_size=cfg.batch_size, shuffle=True, drop_last=True, collate_fn=collate,
         generator=torch.Generator().manual_seed(run.epoch),
@@ -144,10 +176,7 @@ def train(
                 start = time.perf_counter()
                 for group in run.optimizer.param_groups:
                     group["lr"] = cfg.lr * learning_rate_factor(cfg, run.step, steps_per_epoch)
-                outputs = run.net(**inputs)
-                loss = lane_loss(
-                    outputs, run.net.anchor_x, run.net.anchor_z, targets, generator, cfg.cls_weight
-                )
+                outputs, loss = forward_and_loss(run.net, inputs, targets, generator, cfg)
                 total, offset = loss.total, 0.0
                 if outputs.fv_offset is not None:
                     aux = offset_field_loss(

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from sim.camera_effects import CameraEffects, draw_camera_effects
 from sim.gps import GpsTrack, record_gps, write_csv, write_gpx
 from sim.ground_mesh import VIEW_RANGE
 from sim.lane_truth import frame_lanes, openlane_json
@@ -40,6 +41,9 @@ class SimulationRequest:
     supersample: int = 1
     depth: bool = False
     distortion: bool = False  # give the dashcams radial (barrel) lens distortion
+    #: Domain randomisation: a varied world (``sim.variation``) and each segment's dashcam
+    #: effects (``sim.camera_effects``).
+    varied: bool = False
     #: Where the traversals drive: None draws a start anywhere on the road per segment; a
     #: station (m) makes every segment cover the same stretch, ``[start_station,
     #: start_station + stretch_m]``, in either direction (many cars on one street).
@@ -56,6 +60,7 @@ class SegmentPlan:
     times: np.ndarray
     noise_seed: int
     recorded_at: datetime
+    effects: CameraEffects | None = None
 
 
 def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
@@ -91,9 +96,16 @@ def plan_segments(world: World, req: SimulationRequest) -> list[SegmentPlan]:
                 times=np.arange(req.frames) / req.fps,
                 noise_seed=int(rng.integers(1 << 31)),
                 recorded_at=START + timedelta(hours=3 * k, seconds=int(rng.integers(3600))),
+                effects=_effects(req, k),
             )
         )
     return plans
+
+
+def _effects(req: SimulationRequest, k: int) -> CameraEffects | None:
+    if not req.varied:
+        return None
+    return draw_camera_effects(np.random.default_rng(np.random.SeedSequence([req.seed, 0xEFF, k])))
 
 
 def _stretch_start(req: SimulationRequest, rng, direction: int, length: float) -> float:
@@ -134,8 +146,9 @@ def _render_job(job: tuple[int, int]):
     d = plan.trajectory.direction
     lens = _lens(plan.vehicle)
     frame = renderer.render(
-        plan.vehicle.camera, T_cam, time_s, s_cam, d, plan.lighting, plan.noise_seed + k, lens
-    )
+        plan.vehicle.camera, T_cam, time_s, s_cam, d, plan.lighting, plan.noise_seed + k, lens,
+        plan.effects,
+    )  # fmt: skip
     t_vehicle = float(np.interp(time_s, plan.trajectory.time, plan.trajectory.t))
     lanes = frame_lanes(world, plan.vehicle.camera, T_cam, s_cam, t_vehicle, d, frame.depth, lens)
     cal = _state.setdefault("calibrations", {}).get(seg)
@@ -169,7 +182,7 @@ def simulate(req: SimulationRequest, progress=None) -> list[Path]:
 
 
 def _simulate(req: SimulationRequest, progress) -> list[Path]:
-    world = generate_world(req.seed, req.preset)
+    world = generate_world(req.seed, req.preset, req.varied)
     plans = plan_segments(world, req)
     req.out.mkdir(parents=True, exist_ok=True)
     write_json(req.out / "map.geojson", map_geojson(world))

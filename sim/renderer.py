@@ -14,6 +14,7 @@ import numpy as np
 
 from geometry.camera import PinholeCamera
 from geometry.transforms import se3_inverse, transform_points
+from sim.camera_effects import CameraEffects, apply_camera_effects
 from sim.ground_mesh import VIEW_RANGE, ground_mesh
 from sim.lens import Lens
 from sim.markings import Markings
@@ -129,8 +130,10 @@ class Renderer:
         lighting: Lighting,
         noise_seed: int,
         lens: Lens | None = None,
+        effects: CameraEffects | None = None,
     ) -> RenderedFrame:
-        """The frame seen by ``camera``; with a ``lens``, through its radial distortion."""
+        """The frame seen by ``camera``; with a ``lens``, through its radial distortion; with
+        ``effects``, as that dashcam records it (``sim.camera_effects``)."""
         w = self.world
         ss = self.supersample
         pinhole = lens.canvas if lens is not None else camera
@@ -201,8 +204,11 @@ class Renderer:
         rng = np.random.default_rng(noise_seed)
         exposed = np.clip(linear * np.float32(lighting.exposure_at(time_s)), 0.0, 1.0)
         srgb = _SRGB_LUT[(exposed * (_LUT_SIZE - 1)).astype(np.int32)]
-        srgb += rng.standard_normal(srgb.shape, dtype=np.float32) * np.float32(1.2)
-        rgb = np.clip(np.rint(srgb), 0, 255).astype(np.uint8)
+        if effects is not None:
+            rgb, depth = apply_camera_effects(effects, srgb, depth, rng)
+        else:
+            srgb += rng.standard_normal(srgb.shape, dtype=np.float32) * np.float32(1.2)
+            rgb = np.clip(np.rint(srgb), 0, 255).astype(np.uint8)
         t4 = clock()
         self.last_timings = {
             "mesh": t1 - t0,

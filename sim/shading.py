@@ -41,6 +41,11 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         oil = np.exp(-((lane_pos / 0.35) ** 2)) * 0.10
         patch = np.clip((coarse[road] - 0.12) * 6.0, 0.0, 1.0) * 0.25
         shade = 1.0 + 0.9 * fine[road] + tracks - oil - patch
+        if lk.joint_spacing > 0:  # concrete slabs: a dark sealed joint every few metres
+            d = np.abs(
+                np.mod(sr + 0.5 * lk.joint_spacing, lk.joint_spacing) - 0.5 * lk.joint_spacing
+            )
+            shade = shade - 0.45 * np.clip((0.02 - d) / np.maximum(fp_s[road], 1e-3) + 0.5, 0, 1)
         col = base * shade[:, None]
         paint_cov, yellow = markings.coverage(sr, tr, fp_across[road], fp_s[road])
         worn = 1.0 - lk.wear * np.clip(fine[road] * 4.0 + 0.5, 0.0, 1.0)
@@ -62,7 +67,16 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         col = lk.verge + (lk.verge_dry - lk.verge) * mix
         detail = lk.fine.sample(s[verge] * 0.37, t[verge] * 0.37, fp[verge] * 0.37)
         colour[verge] = col * (1.0 + 1.4 * detail + 0.6 * fine[verge])[:, None]
+    if lk.shadow_cover > 0:
+        colour *= 1.0 - 0.5 * shadow(lk.shadow_cover, lk.shadow_scale, s, t, world.seed)[:, None]
     return colour, label
+
+
+def shadow(cover: float, scale: float, s: np.ndarray, t: np.ndarray, seed: int) -> np.ndarray:
+    """How much of the sun is blocked at ground points ``(s, t)``: soft-edged blobs of tree
+    and building shade, fixed in the world, covering about ``cover`` of the ground."""
+    n = value_noise(s / scale + 17.0, t / (0.6 * scale) + 5.0, seed + 4242)
+    return np.clip((n - (1.0 - cover)) / 0.05, 0.0, 1.0).astype(np.float32)
 
 
 def shade_objects(world: World, material, albedo, u, v, fp):

@@ -11,13 +11,14 @@ import numpy as np
 
 from geometry.geodesy import LocalENU
 from sim.cross_section import CrossSection
-from sim.mesh import Mesh
+from sim.mesh import Mesh, concatenate
 from sim.presets import PRESETS, Preset
 from sim.road import Centreline, generate_centreline
 from sim.scenery import generate_scenery
 from sim.terrain import Terrain, inner_limits
 from sim.texture import MipTexture
 from sim.traffic import MovingVehicle, generate_traffic
+from sim.variation import draw_variation, guardrails, varied_looks, varied_section
 
 
 @dataclass(frozen=True)
@@ -36,7 +37,10 @@ class Looks:
     distant_hills: np.ndarray
     fine: MipTexture  # asphalt grain and object detail
     coarse: MipTexture  # patches, wear, verge patterns
-    wear: float  # how faded the markings are, 0..0.5
+    wear: float  # how faded the markings are, 0..0.5 (0..0.7 in a varied world)
+    joint_spacing: float = 0.0  # m between a concrete pavement's joints; 0: asphalt
+    shadow_cover: float = 0.0  # fraction of the road in tree or building shadow
+    shadow_scale: float = 6.0  # m, the shadows' size along the road
 
 
 @dataclass(frozen=True)
@@ -75,7 +79,9 @@ def _looks(rng: np.random.Generator) -> Looks:
     )
 
 
-def generate_world(seed: int, preset: str = "rural") -> World:
+def generate_world(seed: int, preset: str = "rural", varied: bool = False) -> World:
+    """The world of ``(seed, preset)``; ``varied`` adds the domain randomisation of
+    ``sim.variation`` (drawn from its own stream: the plain world stays the same)."""
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
     p = PRESETS[preset]
@@ -101,6 +107,13 @@ def generate_world(seed: int, preset: str = "rural") -> World:
     traffic = generate_traffic(rng, p, centreline, section)
     lat, lon, h = p.anchor
     enu = LocalENU(lat + rng.uniform(-0.05, 0.05), lon + rng.uniform(-0.05, 0.05), h)
+    looks = _looks(rng)
+    if varied:
+        v = draw_variation(seed)
+        section, looks = varied_section(section, v), varied_looks(looks, v)
+        rails, rail_station = guardrails(v, centreline, section, terrain)
+        scenery = concatenate([scenery, rails])
+        scenery_station = np.concatenate([scenery_station, rail_station])
     return World(
         seed,
         p,
@@ -112,5 +125,5 @@ def generate_world(seed: int, preset: str = "rural") -> World:
         scenery,
         scenery_station,
         traffic,
-        _looks(rng),
+        looks,
     )

@@ -49,6 +49,7 @@ def _simulate(args: argparse.Namespace) -> int:
         supersample=args.supersample,
         depth=args.depth,
         distortion=args.distortion,
+        varied=args.varied,
     )
     with tqdm(
         total=req.segments * req.frames, unit="frame", desc="simulate", disable=args.quiet
@@ -74,7 +75,11 @@ def _train(args: argparse.Namespace) -> int:
         from model.lane_trainer import export_weights, train
 
         shown = ("x", "z")
-        extra = {"depth_checkpoint": Path(args.depth_checkpoint) if args.depth_checkpoint else None}
+        extra = {
+            "depth_checkpoint": Path(args.depth_checkpoint) if args.depth_checkpoint else None,
+            "init": Path(args.init) if args.init else None,
+            "every": args.every,
+        }
     config = args.config or "tiny"
     with tqdm(unit="step", desc=f"train {args.what} ({config})", disable=args.quiet) as bar:
 
@@ -205,6 +210,7 @@ def _detect(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from mapping_service.cli.corpus import add_corpus_command
     from mapping_service.cli.service import add_service_commands
     from sim.presets import PRESETS
 
@@ -236,8 +242,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--distortion", action="store_true", help="give the dashcams barrel lens distortion"
     )
+    sim.add_argument(
+        "--varied", action="store_true", help="domain randomisation (surfaces, shadows, dashcams)"
+    )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_simulate)
+    add_corpus_command(sub, _positive)
 
     tr = sub.add_parser("train", help="train a network on recorded segments")
     tr.add_argument(
@@ -263,6 +273,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-steps", type=_positive(int), default=None, help="stop after this many steps"
     )
     tr.add_argument("--resume", action="store_true", help="continue an existing --out")
+    tr.add_argument("--init", help="lanes: start a new run from these weights")
+    tr.add_argument(
+        "--every", type=_positive(int), default=None, help="lanes: train on every n-th frame"
+    )
     tr.add_argument("--export", default=None, help="also write the weights alone to this file")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)

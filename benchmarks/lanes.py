@@ -5,9 +5,10 @@ and with the camera ``lanemap calibrate`` fits to each segment.
     python benchmarks/lanes.py [--checkpoint tiny=LANES.pt --checkpoint tiny_no_bev=...]
         [--every 10] [--no-self-calibrated]
 
-Prints one row per (checkpoint, camera): F1, category accuracy (%), x and z errors near/far
-(m); segments whose calibration has no focal length are left out of the self-calibrated rows
-(and counted).
+Prints one row per (checkpoint, second stage or not, camera): F1, category accuracy (%), x
+and z errors near/far (m); segments whose calibration has no focal length are left out of the
+self-calibrated rows (and counted). The second stage (``+refine``, ``model.lane_refine``) is
+scored on the same detections.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from model.inference import (  # noqa: E402
     NetworkLaneDetector,
     read_frames,
 )
+from model.lane_refine import refine_lanes  # noqa: E402
 from model.openlane_files import read_ground_truth  # noqa: E402
 from model.openlane_metric import Lane, aggregate, score_frame  # noqa: E402
 
@@ -73,7 +75,7 @@ def main() -> None:
     detectors = {}
     for item in args.checkpoint or [f"tiny={DEFAULT_LANES_CHECKPOINT}"]:
         name, _, path = item.partition("=")
-        detectors[name] = NetworkLaneDetector(Path(path))
+        detectors[name] = NetworkLaneDetector(Path(path), refine=False)
     estimator = None if args.no_self_calibrated else NetworkCameraEstimator()
     scores: dict[tuple[str, str], list] = {}
     uncalibrated = 0
@@ -87,17 +89,19 @@ def main() -> None:
             for name, det in detectors.items():
                 for cam, camera in cams.items():
                     found = det.detect(frames[i], camera.K, camera.T_cam_from_ego)
-                    pred = [Lane(d.points, d.category) for d in found]
-                    scores.setdefault((name, cam), []).append(score_frame(gt, pred))
+                    refined = refine_lanes(frames[i], camera.K, camera.T_cam_from_ego, found)
+                    for stage, lanes in (("", found), (" +refine", refined)):
+                        pred = [Lane(d.points, d.category) for d in lanes]
+                        scores.setdefault((name + stage, cam), []).append(score_frame(gt, pred))
     print(f"3D lanes on {len(folders)} held-out segments, every {args.every}th frame")
     if estimator is not None:
         print(f"({uncalibrated} segments never turned enough for a focal length: true camera only)")
-    header = f"{'network':<14} {'camera':<16} {'F1':>6} {'cat':>6}"
+    header = f"{'network':<22} {'camera':<16} {'F1':>6} {'cat':>6}"
     print(f"{header} {'x near':>7} {'x far':>7} {'z near':>7} {'z far':>7}")
     for (name, cam), frame_scores in scores.items():
         s = aggregate(frame_scores)
         print(
-            f"{name:<14} {cam:<16} {100 * s.f1:6.1f} {100 * s.category_accuracy:6.1f} "
+            f"{name:<22} {cam:<16} {100 * s.f1:6.1f} {100 * s.category_accuracy:6.1f} "
             f"{s.x_error_near:7.3f} {s.x_error_far:7.3f} {s.z_error_near:7.3f} {s.z_error_far:7.3f}"
         )
 

@@ -14,6 +14,7 @@ from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run as load_depth_run
 from model.lane_anchors import ANCHOR_Y
 from model.lane_decode import DetectedLane, decode_lanes
+from model.lane_refine import refine_lanes
 from model.lane_trainer import load_run as load_lane_run
 
 
@@ -23,7 +24,9 @@ class NetworkLaneDetector:
         checkpoint: Path | None = None,
         depth_checkpoint: Path | None = None,
         device: str | None = None,
+        refine: bool = True,
     ):
+        """``refine``: the second stage (``model.lane_refine``) on every detection."""
         path = Path(checkpoint) if checkpoint else DEFAULT_LANES_CHECKPOINT
         if not path.exists():
             raise FileNotFoundError(
@@ -35,6 +38,7 @@ class NetworkLaneDetector:
         depth_path = Path(depth_checkpoint) if depth_checkpoint else DEFAULT_DEPTH_CHECKPOINT
         self.depth_net = load_depth_run(depth_path).depth_net.to(self.device).eval()
         self.size = self.net.config.size
+        self.refine = refine
 
     @torch.no_grad()
     def detect(
@@ -52,10 +56,11 @@ class NetworkLaneDetector:
             return torch.tensor(np.asarray(a), dtype=torch.float32, device=self.device)[None]
 
         out = self.net(x, depth, tensor(scale @ K), tensor(T_cam_from_ego))
-        return decode_lanes(
+        lanes = decode_lanes(
             out.logits[0],
             self.net.anchor_x + out.dx[0],
             self.net.anchor_z + out.dz[0],
             out.vis_logit[0],
             ANCHOR_Y,
         )
+        return refine_lanes(image, K, T_cam_from_ego, lanes) if self.refine else lanes

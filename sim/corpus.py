@@ -59,7 +59,8 @@ def plan_corpus(req: CorpusRequest) -> list[CorpusWorld]:
         preset = presets[i % len(presets)]
         w, h = SIZES[int(rng.integers(len(SIZES)))]
         fps = float(FRAME_RATES[int(rng.integers(len(FRAME_RATES)))])
-        worlds.append(CorpusWorld(f"{preset}-{seed}", preset, seed, w, h, fps, bool(i % 2)))
+        distortion = bool(rng.random() < 0.5)  # drawn, not tied to the preset
+        worlds.append(CorpusWorld(f"{preset}-{seed}", preset, seed, w, h, fps, distortion))
     return worlds
 
 

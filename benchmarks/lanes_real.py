@@ -10,8 +10,9 @@
 - KITTI: the 51 frames of ``kitti-odometry-06`` with their true camera (P0), 1.65 m above the
   road, level; no lane labels, so overlays only.
 
-Prints one table, and writes overlays (the lanes found, in the web page's category colours)
-to ``docs/real/``:
+Prints one table (the network alone, and with the second stage, ``model.lane_refine``), and
+writes overlays (the second stage's lanes, in the web page's category colours) to
+``docs/real/``:
 
     python benchmarks/lanes_real.py [--checkpoint lanes.pt] [--no-overlays]
 """
@@ -169,15 +170,18 @@ def main() -> None:
     parser.add_argument("--checkpoint", default=None, help="default: the shipped lane network")
     parser.add_argument("--no-overlays", action="store_true", help="write no images to docs/")
     args = parser.parse_args()
-    detector = NetworkLaneDetector(args.checkpoint)
     overlays = not args.no_overlays
-    for name, run in (("OpenLane, true camera", openlane), ("TuSimple, nominal camera", tusimple),
-                      ("KITTI 06, true camera", kitti)):  # fmt: skip
-        row = run(detector, overlays)
-        cells = ", ".join(
-            f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()
-        )
-        print(f"| {name} | {cells} |")
+    for refine in (False, True):  # the overlays show the second stage's lanes
+        detector = NetworkLaneDetector(args.checkpoint, refine=refine)
+        stage = "with the second stage" if refine else "network alone"
+        for name, run in (("OpenLane, true camera", openlane),
+                          ("TuSimple, nominal camera", tusimple),
+                          ("KITTI 06, true camera", kitti)):  # fmt: skip
+            row = run(detector, overlays and refine)
+            cells = ", ".join(
+                f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()
+            )
+            print(f"| {name} | {stage} | {cells} |")
     if overlays:
         print(f"overlays in {DOCS.relative_to(REPO)}/")
 

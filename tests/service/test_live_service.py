@@ -1,12 +1,16 @@
 """The service as separate processes: the end-to-end path with the real networks (API and
 two workers started as docker-compose starts them, a simulator segment uploaded over HTTP
 and found through /map/lanes), and a worker killed with SIGKILL in the middle of a segment,
-whose work is finished after a restart with no observation duplicated."""
+whose work is finished after a restart with no observation duplicated. The stored lanes are
+checked against the world's true lines, not only counted."""
 
 from __future__ import annotations
 
+import json
 import signal
 
+import numpy as np
+from scipy.spatial import cKDTree
 from sqlalchemy import text
 
 from mapping_service.core.database import make_engine
@@ -20,6 +24,11 @@ def test_end_to_end_with_the_real_networks(live, corner):
     client, seg_id = map_a_segment(env, corner, "e2e-cam")
     own = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     assert own, "the real detector found no lane in the whole segment"
+    # Near the world's lines: after the one shift that best undoes the GPS receiver's bias,
+    # the stored lanes lie closer to the true lines than points strewn over the road do.
+    truth = json.loads((corner.parent.parent / "map.geojson").read_text())["features"]
+    stored, baseline = nearness_to_truth(own, truth)
+    assert stored < 0.6 * baseline, (stored, baseline)
     track = [line.split(",") for line in (corner / "gps.csv").read_text().splitlines()[1:]]
     lats, lons = [float(r[1]) for r in track], [float(r[2]) for r in track]
     box = f"{min(lons) - 0.001},{min(lats) - 0.001},{max(lons) + 0.001},{max(lats) + 0.001}"
@@ -27,6 +36,41 @@ def test_end_to_end_with_the_real_networks(live, corner):
     # Fused: each line followed through the frames that saw it is one lane.
     assert 0 < len(found["features"]) < len(own)
     client.close()
+
+
+def _metres(coords: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """lon/lat degrees to local east/north metres (equirectangular: a few hundred metres)."""
+    lat0 = np.radians(origin[1])
+    return (coords[:, :2] - origin[:2]) * np.radians(1.0) * 6_371_000.0 * [np.cos(lat0), 1.0]
+
+
+def nearness_to_truth(features: list[dict], truth: list[dict]) -> tuple[float, float]:
+    """The median distance (m) of the stored lanes' points to the nearest true line, after the
+    best common shift within 4 m, and the same for as many points strewn uniformly over the
+    road (within 6 m of a true line near the drive), shifted the same way."""
+    pts = np.concatenate([np.array(f["geometry"]["coordinates"]) for f in features])
+    origin = pts[0]
+    p = _metres(pts, origin)
+    lines = [_metres(np.array(f["geometry"]["coordinates"]), origin) for f in truth]
+    dense = np.concatenate([_densify(line, 0.25) for line in lines])
+    near = dense[np.linalg.norm(dense - p.mean(0), axis=1) < np.ptp(p, 0).max() + 20]
+    tree = cKDTree(dense)
+    rng = np.random.default_rng(0)
+    strewn = near[rng.integers(len(near), size=len(p))] + rng.uniform(-6, 6, (len(p), 2))
+    strewn = strewn[tree.query(strewn)[0] < 6.0]
+    shifts = np.stack(np.meshgrid(*[np.arange(-4.0, 4.01, 0.25)] * 2), -1).reshape(-1, 2)
+
+    def best(q: np.ndarray) -> float:
+        return min(float(np.median(tree.query(q + d)[0])) for d in shifts)
+
+    return best(p), best(strewn)
+
+
+def _densify(line: np.ndarray, step: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    t = np.arange(0.0, s[-1], step)
+    return np.stack([np.interp(t, s, line[:, 0]), np.interp(t, s, line[:, 1])], 1)
 
 
 def _segment_row(env: LiveEnvironment, seg_id: str):

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from mapping_service.cli.main import main
 from sim.camera_effects import bonnet_mask
 from sim.corpus import CorpusRequest, make_corpus, plan_corpus
 from sim.recorder import SimulationRequest, plan_segments, simulate
@@ -51,17 +52,20 @@ def test_the_bonnet_covers_the_bottom_of_the_frame_and_hides_the_lanes_under_it(
     assert top < 96 - 5
 
 
-def test_the_corpus_plans_every_preset_refuses_held_out_seeds_and_resumes(tmp_path):
+def test_the_corpus_plans_every_preset_refuses_held_out_seeds_and_resumes(tmp_path, capsys):
     plan = plan_corpus(CorpusRequest(tmp_path, worlds=8))
     assert {w.preset for w in plan} == {"highway", "hills", "rural", "urban"}
     assert {w.distortion for w in plan} == {True, False}
     with pytest.raises(ValueError, match="held out"):
         plan_corpus(CorpusRequest(tmp_path, worlds=3, first_seed=958))
+    args = ["--out", str(tmp_path), "--worlds", "1", "--segments", "1", "--frames", "2"]
+    assert main(["corpus", *args, "--workers", "1", "--quiet"]) == 0
+    assert "1 worlds, 1 segments, 2 frames" in capsys.readouterr().out
     req = CorpusRequest(tmp_path, worlds=1, segments=1, frames=2, workers=1)
-    manifest = make_corpus(req)
+    manifest = json.loads((tmp_path / "corpus.json").read_text())
     (name,) = manifest["worlds"]
     video = next((tmp_path / name / "segments").iterdir()) / "video.mp4"
     stamp = video.stat().st_mtime_ns
     again = make_corpus(req)
     assert again == manifest and video.stat().st_mtime_ns == stamp
-    assert json.loads((tmp_path / "corpus.json").read_text())["worlds"][name]["frames"] == 2
+    assert manifest["worlds"][name]["frames"] == 2

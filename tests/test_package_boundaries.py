@@ -43,10 +43,10 @@ def imported_modules(source: str) -> set[str]:
     return names
 
 
-#: The one `lanemap` command has offline subcommands (ARCHITECTURE.md, CLI): `train` drives the
-#: training loop itself and `eval` scores OpenLane files with the metric; everything else in the
-#: service reaches the networks through model.inference.
-CLI = "mapping_service/cli/main.py"
+#: The one `lanemap` command has offline subcommands (ARCHITECTURE.md, CLI): `train` (in its own
+#: module) drives the training loop itself and `eval` scores OpenLane files with the metric;
+#: everything else in the service reaches the networks through model.inference.
+CLI = ("mapping_service/cli/main.py", "mapping_service/cli/train.py")
 OFFLINE_MODULES = ("model.depth_trainer", "model.lane_trainer", "model.openlane_files")
 
 
@@ -57,7 +57,7 @@ def violations(package: str, source: str, path: str = "") -> set[str]:
         if top in FORBIDDEN.get(package, set()):
             bad.add(name)
         through_seam = name.startswith("model.inference")
-        offline = path == CLI and name.startswith(OFFLINE_MODULES)
+        offline = path in CLI and name.startswith(OFFLINE_MODULES)
         if package == "mapping_service" and top == "model" and not (through_seam or offline):
             bad.add(name)
     return bad
@@ -83,8 +83,11 @@ def test_the_checker_catches_violations():
     assert violations("mapping_service", "from model.depth import DepthNet") != set()
     assert violations("mapping_service", "from model.inference import LaneDetector") == set()
     assert violations("mapping_service", "from model.depth_trainer import train") != set()
-    assert violations("mapping_service", "from model.depth_trainer import train", CLI) == set()
-    assert violations("mapping_service", "from model.openlane_files import evaluate", CLI) == set()
+    assert violations("mapping_service", "from model.depth_trainer import train", CLI[1]) == set()
+    main_py = CLI[0]
+    assert (
+        violations("mapping_service", "from model.openlane_files import evaluate", main_py) == set()
+    )
     assert violations("mapping_service", "from model.openlane_files import evaluate") != set()
     assert (
         violations("sim", "import numpy as np\nfrom geometry.camera import PinholeCamera") == set()

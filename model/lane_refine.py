@@ -20,6 +20,8 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
+from geometry.camera import project_with, projection_image_from_ego
+from geometry.transforms import se3_inverse
 from model.lane_decode import DetectedLane
 
 STEP_M = 2.0
@@ -33,19 +35,18 @@ MAX_SHIFT_M = 0.8
 KERBS = (20, 21)
 
 
-def _ridge(row: np.ndarray, u0: float, reach: float, half: float) -> tuple[float, float] | None:
-    """Sub-pixel position and contrast of the strongest paint-like ridge in ``row`` within
-    ``reach`` pixels of ``u0``, or None."""
-    W = len(row)
+def _ridge(sums: np.ndarray, u0: float, reach: float, half: float) -> float | None:
+    """Sub-pixel position of the strongest paint-like ridge within ``reach`` pixels of ``u0``
+    in an image row given by its running sums ``sums`` (``W + 1``, a leading zero), or None."""
+    W = len(sums) - 1
     h = max(1, round(half))
     lo, hi = int(np.floor(u0 - reach)), int(np.ceil(u0 + reach)) + 1
     if lo - 3 * h - 1 < 0 or hi + 3 * h + 1 > W:
         return None
-    c = np.cumsum(np.concatenate([[0.0], row]))
     u = np.arange(lo, hi)
 
     def box(centre):  # mean of the band [centre - h, centre + h]
-        return (c[centre + h + 1] - c[centre - h]) / (2 * h + 1)
+        return (sums[centre + h + 1] - sums[centre - h]) / (2 * h + 1)
 
     resp = box(u) - 0.5 * (box(u - 2 * h - 1) + box(u + 2 * h + 1))
     k = int(np.argmax(resp))
@@ -54,7 +55,7 @@ def _ridge(row: np.ndarray, u0: float, reach: float, half: float) -> tuple[float
     a, b, d = resp[k - 1], resp[k], resp[k + 1]
     denom = a - 2 * b + d
     offset = 0.5 * (a - d) / denom if denom < 0 else 0.0
-    return float(u[k] + offset + 0.5), float(resp[k])  # pixel centres at +0.5
+    return float(u[k] + offset + 0.5)  # pixel centres at +0.5
 
 
 def _lift(K_inv, R_ego_from_cam, t_ego_cam, u: float, v: float, z: float) -> np.ndarray | None:
@@ -67,10 +68,11 @@ def _lift(K_inv, R_ego_from_cam, t_ego_cam, u: float, v: float, z: float) -> np.
 
 
 def refine_lane(
-    grey: np.ndarray, K: np.ndarray, T_cam_from_ego: np.ndarray, lane: DetectedLane
+    row_sums: np.ndarray, K: np.ndarray, T_cam_from_ego: np.ndarray, lane: DetectedLane
 ) -> DetectedLane:
-    """``lane`` moved onto the paint of ``grey (H, W)`` float (the full frame the camera ``K``
-    sees), or as it was where the paint does not agree."""
+    """``lane`` moved onto the paint of the full frame the camera ``K`` sees (given by the
+    running sums along its rows, ``(H, W + 1)``), or as it was where the paint does not
+    agree."""
     if lane.category in KERBS or len(lane.points) < 2:
         return lane
     pts = lane.points
@@ -78,24 +80,23 @@ def refine_lane(
     if len(y) < MIN_SUPPORT:
         return lane
     x, z = np.interp(y, pts[:, 1], pts[:, 0]), np.interp(y, pts[:, 1], pts[:, 2])
-    T_ego_from_cam = np.linalg.inv(T_cam_from_ego)
+    T_ego_from_cam = se3_inverse(T_cam_from_ego)
     R, t = T_ego_from_cam[:3, :3], T_ego_from_cam[:3, 3]
     K_inv = np.linalg.inv(K)
-    cam = (T_cam_from_ego[:3, :3] @ np.stack([x, y, z]) + T_cam_from_ego[:3, 3:4]).T
+    uv, depth = project_with(projection_image_from_ego(K, T_cam_from_ego), np.stack([x, y, z], 1))
     fx = K[0, 0]
-    H = grey.shape[0]
+    H = row_sums.shape[0]
     ys, shifts = [], []
-    for (xc, yc, zc), yi, zi in zip(cam, y, z):
+    for (u, v), zc, yi, zi in zip(uv, depth, y, z):
         if zc < 1.0:
             continue
-        u, v = K[0, 0] * xc / zc + K[0, 2], K[1, 1] * yc / zc + K[1, 2]
         row = int(np.floor(v))
         if not 0 <= row < H:
             continue
-        found = _ridge(grey[row], u, fx * SEARCH_M / zc, 0.5 * fx * PAINT_M / zc)
+        found = _ridge(row_sums[row], u, fx * SEARCH_M / zc, 0.5 * fx * PAINT_M / zc)
         if found is None:
             continue
-        p = _lift(K_inv, R, t, found[0], row + 0.5, zi)
+        p = _lift(K_inv, R, t, found, row + 0.5, zi)
         if p is not None:
             ys.append(yi)
             shifts.append(p[0] - np.interp(p[1], y, x))
@@ -128,5 +129,8 @@ def refine_lanes(
     image: np.ndarray, K: np.ndarray, T_cam_from_ego: np.ndarray, lanes: list[DetectedLane]
 ) -> list[DetectedLane]:
     """Every lane of ``image (H, W, 3) uint8`` refined (``refine_lane``)."""
+    if not lanes:
+        return lanes
     grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float64)
-    return [refine_lane(grey, K, T_cam_from_ego, lane) for lane in lanes]
+    row_sums = np.pad(np.cumsum(grey, axis=1), ((0, 0), (1, 0)))  # once per frame
+    return [refine_lane(row_sums, K, T_cam_from_ego, lane) for lane in lanes]

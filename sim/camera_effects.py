@@ -80,7 +80,8 @@ def apply_camera_effects(
         shaded = paint * (1.3 - 0.5 * rows) + 25.0 * (1.0 - rows)
         img = np.where(mask[..., None], np.broadcast_to(shaded, img.shape), img)
         depth = np.where(mask, np.float32(BONNET_DEPTH_M), depth)
-    v, u = np.mgrid[0:H, 0:W].astype(np.float32)
+    if fx.glare > 0 or fx.vignetting > 0:
+        v, u = np.mgrid[0:H, 0:W].astype(np.float32)
     if fx.glare > 0:
         cu, cv = fx.glare_centre[0] * W, fx.glare_centre[1] * H
         r2 = ((u - cu) ** 2 + (v - cv) ** 2) / (0.35 * W) ** 2

@@ -14,6 +14,7 @@ import pytest
 from scipy.spatial import cKDTree
 from sqlalchemy import text
 
+from geometry.geodesy import LocalENU
 from mapping_service.core.database import make_engine
 from tests.service.conftest import FAKE_DETECTOR
 from tests.service.live import LiveEnvironment, map_a_segment, start_api, wait_for
@@ -39,12 +40,6 @@ def test_end_to_end_with_the_real_networks(live, corner):
 NEAR_M = 20.0
 
 
-def _metres(coords: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """lon/lat degrees to local east/north metres (equirectangular: a few hundred metres)."""
-    lat0 = np.radians(origin[1])
-    return (coords[:, :2] - origin[:2]) * np.radians(1.0) * 6_371_000.0 * [np.cos(lat0), 1.0]
-
-
 def nearness_to_truth(features: list[dict], corner) -> tuple[float, float]:
     """The median distance (m) to the nearest true line of the stored lanes' points within
     ``NEAR_M`` of the car (its true position in the frame that saw them, from the simulator's
@@ -53,16 +48,21 @@ def nearness_to_truth(features: list[dict], corner) -> tuple[float, float]:
     positions, shifted the same way: what a detector that learned nothing would score."""
     truth = json.loads((corner.parent.parent / "map.geojson").read_text())["features"]
     poses = json.loads((corner / "poses.json").read_text())["frames"]
-    origin = np.array(features[0]["geometry"]["coordinates"][0])
-    ego = {p["frame"]: _metres(np.array([[p["ego_lon"], p["ego_lat"]]]), origin)[0] for p in poses}
+    lon0, lat0 = features[0]["geometry"]["coordinates"][0][:2]
+    enu = LocalENU(lat0, lon0, 0.0)
+
+    def metres(lon_lat: np.ndarray) -> np.ndarray:  # east, north
+        return enu.enu_from_geodetic(lon_lat[:, 1], lon_lat[:, 0], 0.0)[:, :2]
+
+    ego = {p["frame"]: metres(np.array([[p["ego_lon"], p["ego_lat"]]]))[0] for p in poses}
     pts, cars = [], []
     for f in features:
-        p = _metres(np.array(f["geometry"]["coordinates"]), origin)
+        p = metres(np.array(f["geometry"]["coordinates"]))
         pts.append(p), cars.append(np.repeat(ego[f["properties"]["frame_index"]][None], len(p), 0))
     pts, cars = np.concatenate(pts), np.concatenate(cars)
     near = np.linalg.norm(pts - cars, axis=1) < NEAR_M
     pts, cars = pts[near], cars[near]
-    lines = [_metres(np.array(f["geometry"]["coordinates"]), origin) for f in truth]
+    lines = [metres(np.array(f["geometry"]["coordinates"])) for f in truth]
     tree = cKDTree(np.concatenate([_densify(line, 0.25) for line in lines]))
     rng = np.random.default_rng(0)
     angle, radius = (

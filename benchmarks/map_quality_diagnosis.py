@@ -7,11 +7,16 @@ left (run ``benchmarks/map_quality.py`` first):
 - fusion with each traversal's offset taken from the true map (an oracle) instead of
   estimated: what fusion would reach if the offsets were right.
 
-    python benchmarks/map_quality_diagnosis.py
+    python benchmarks/map_quality_diagnosis.py [--track]
+
+``--track`` first follows each traversal's stored lanes through its frames as the lane worker
+does (``fusion.lane_tracking``): for a database the service filled with
+``LANEMAP_LANE_TRACKING=0`` (or before the worker tracked), to see what tracking changes.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import sys
 from pathlib import Path
@@ -26,6 +31,7 @@ from benchmarks.map_quality import world_truth  # noqa: E402
 from benchmarks.map_quality_world import DATA, traversals  # noqa: E402
 from benchmarks.map_scoring import score  # noqa: E402
 from fusion.fuse import fuse  # noqa: E402
+from fusion.lane_tracking import track_lanes  # noqa: E402
 from fusion.offsets import MapPoints, search_offset  # noqa: E402
 from fusion.traversal_lines import traversal_lines  # noqa: E402
 from fusion.types import FusionConfig  # noqa: E402
@@ -72,12 +78,23 @@ def scatter(trav, truth) -> tuple[float, float]:
     return float(np.median(stds)), float(np.median(corrs))
 
 
+def tracked(t):
+    lanes = tuple(r.lane for r in track_lanes(t.lanes, t.path))
+    return dataclasses.replace(t, lanes=lanes)
+
+
 def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--track", action="store_true", help="track the stored lanes first")
+    args = ap.parse_args()
     truth, stretch, enu, _ = world_truth(traversals()[0])
     trav = load(enu)
+    if args.track:
+        trav = [tracked(t) for t in trav]
     std, corr = scatter(trav, truth)
     print(
-        f"{len(trav)} traversals; a detection's offset from its true line: std {std:.2f} m "
+        f"{len(trav)} traversals{' (tracked here)' if args.track else ''}; a detection's "
+        f"offset from its true line: std {std:.2f} m "
         f"(median over traversals and lines); successive detections correlated {corr:.2f}"
     )
     cfg = FusionConfig()

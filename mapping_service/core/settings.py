@@ -45,6 +45,9 @@ class Settings(BaseSettings):
     max_page_size: int = 1000
     #: Frames per second of video the lane worker detects on.
     lane_fps: float = 2.0
+    #: Whether each lane is followed through a segment's frames and smoothed along the road
+    #: before it is stored (``fusion.lane_tracking``); off stores each frame's detections.
+    lane_tracking: bool = True
     depth_checkpoint: Path | None = None
     lanes_checkpoint: Path | None = None
     #: ``module:callable`` building the lane detector; the trained network when unset (tests

@@ -6,6 +6,7 @@ so a worker killed half way leaves no duplicates."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import uuid
@@ -13,11 +14,19 @@ from datetime import timedelta
 
 import numpy as np
 
+from fusion.lane_tracking import track_lanes
+from fusion.types import FrameLane
 from geometry.camera_file import CameraFileError, camera_from_json
-from geometry.ego_trajectory import chain_motions, geodetic_lane, gps_steps, place_on_gps
+from geometry.ego_trajectory import (
+    WorldTrajectory,
+    chain_motions,
+    geodetic_lane,
+    gps_steps,
+    place_on_gps,
+)
 from geometry.gps_files import read_track
 from geometry.gps_track import GpsTrack
-from geometry.transforms import se3, se3_inverse, so3_exp
+from geometry.transforms import se3, se3_inverse, so3_exp, transform_points
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import FUSE_TASK
 from mapping_service.core.settings import PIPELINE_VERSION
@@ -100,13 +109,18 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         raise SegmentFailedError(
             f"the trajectory cannot be placed on the GPS track: {err}"
         ) from None
-    rows, detected, found = [], range(0, len(chain), step), []
+    detected, found = range(0, len(chain), step), []
     for c in detected:
         lanes = ctx.detector().detect(frames[c], K, camera.T_cam_from_ego)
         found.append([ln for ln in lanes if len(ln.points) >= 2])
-        for j, lane in enumerate(found[-1]):
-            rows.append(observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c))
         ctx.progress(segment_id, chain[c] + 1, n_frames)
+    if ctx.settings.lane_tracking:
+        found = tracked(found, detected, world)
+    rows = [
+        observation(segment_id, owner, int(chain[c]), j, fps, lane, world, c)
+        for c, lanes in zip(detected, found)
+        for j, lane in enumerate(lanes)
+    ]
     # This run's own holder: a retried or redelivered run of the segment holds its own frames.
     drawn, holder = [], f"frames:{segment_id}:{uuid.uuid4().hex[:12]}"
 
@@ -140,6 +154,23 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
     log.info("%d lane observations in %d detected frames", len(rows), len(detected))
     ctx.dispatcher.send(FUSE_TASK, segment_id)
     return Status.DETECTING
+
+
+def tracked(found: list[list], detected: range, world: WorldTrajectory) -> list[list]:
+    """Each frame's lanes followed through the segment and smoothed along the road
+    (``fusion.lane_tracking``), back in that frame's ego frame; flickers dropped."""
+    T = world.T_enu_from_ego
+    enu = [
+        (f, j, FrameLane(transform_points(T[c], ln.points), ln.category, ln.score, c))
+        for f, (c, lanes) in enumerate(zip(detected, found))
+        for j, ln in enumerate(lanes)
+    ]
+    out: list[list] = [[] for _ in found]
+    for t in track_lanes([e[2] for e in enu], T[:, :3, 3]):
+        f, j, lane = enu[t.source]
+        ego = transform_points(se3_inverse(T[lane.frame_index]), t.lane.points)
+        out[f].append(dataclasses.replace(found[f][j], points=ego))
+    return out
 
 
 def driven_path(world) -> str:

@@ -5,8 +5,10 @@ become retries and then a failure with its reason, and stuck segments are re-enq
 
 from __future__ import annotations
 
+import json
 from datetime import timedelta
 
+import numpy as np
 import pytest
 
 from mapping_service.core.tables import utcnow
@@ -54,7 +56,9 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     assert service.queued("map") == [("map.fuse_area", [seg_id])]
     n = row_count(service, "lane_observations")
     detected = len(range(0, 60, 5))  # 10 fps, 2 detected frames per second
-    assert n == 2 * detected and service.ctx.detector().calls == detected
+    # Tracked through the frames (fusion.lane_tracking): through the corner some of the
+    # fake's straight lines are flickers of a frame or two and are dropped.
+    assert 0 < n <= 2 * detected and service.ctx.detector().calls == detected
     assert run_fusion(service.ctx, seg_id) == "mapped"
     # Frames that agree are joined into one lane (the fake's lines are straight in every
     # frame, so through the corner successive frames disagree): fewer lanes than detections,
@@ -68,6 +72,34 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     box = f"{lon - 0.002},{lat - 0.002},{lon + 0.002},{lat + 0.002}"
     found = service.client.get("/map/lanes", params={"bbox": box, "limit": 1000}).json()["features"]
     assert found == []
+
+
+def test_the_lane_worker_tracks_each_lane_through_the_frames(service, calibrated):
+    def stored():
+        obs = repo.observations(service.sessions(), calibrated)
+        return {(o.frame_index, o.lane_index): np.array(json.loads(o.coordinates)) for o in obs}
+
+    service.ctx.settings.lane_tracking = False
+    run_lanes(service.ctx, calibrated)
+    each = stored()
+    detected = len(range(0, 60, 5))
+    assert len(each) == 2 * detected  # every frame's two lines, as detected
+    with service.sessions() as s:
+        repo.set_status(s, calibrated, "detecting")
+        s.commit()
+    service.ctx.settings.lane_tracking = True
+    run_lanes(service.ctx, calibrated)
+    tracked = stored()
+    assert 0 < len(tracked) <= len(each)
+    frames = {f for f, _ in each}
+    assert {f for f, _ in tracked} <= frames
+    # Each tracked line is its frame's own detection moved onto the track: near it, not on it.
+    moved = []
+    for (f, _), line in tracked.items():
+        first = [c for (g, _), c in each.items() if g == f and len(c) == len(line)]
+        gaps = [np.abs(c[:, :2] - line[:, :2]).max() * 111_000 for c in first]
+        moved.append(min(gaps))
+    assert 0.0 < np.median(moved) < 2.0, moved
 
 
 def test_rerunning_a_stage_replaces_its_results(service, calibrated):

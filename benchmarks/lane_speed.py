@@ -8,22 +8,34 @@ Prints frames/s (median of timed runs), GFLOPs per frame (torch's FLOP counter: 
 and matrix products), the achieved GFLOP/s as a fraction of a large fp32 matmul's GFLOP/s
 measured in the same run, and the peak resident memory.
 
-    python benchmarks/lane_speed.py [--runs 20] [--threads N]
+Then the lane worker's work per detected frame with the shipped weights, end to end: decoding
+a frame of a real H.264 file (a 480x320 simulator clip recorded once under
+benchmarks/.data/lane_speed), the network with the proposals' decoding, the second stage, and
+following the lanes through the clip (``fusion.lane_tracking``, its time over the clip shared
+out per frame).
+
+    python benchmarks/lane_speed.py [--runs 20] [--threads N] [--no-end-to-end]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import statistics
+import sys
 import time
+from pathlib import Path
 
+import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from model.depth3dlane import Depth3DLane, lane_net_config
 from model.depth_net import DepthNet, depth_from_disparity
 from model.depth_training import depth_config
+
+CLIP = Path(__file__).parent / ".data" / "lane_speed"
 
 
 def matmul_gflops(n: int = 2048, runs: int = 5) -> float:
@@ -57,10 +69,66 @@ def pipeline(name: str):
     return run
 
 
+def clip_folder() -> Path:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from sim.recorder import SimulationRequest, simulate
+
+    found = sorted(CLIP.glob("segments/*/video.mp4"))
+    if not found:
+        simulate(SimulationRequest(CLIP, "urban", 970, frames=60, fps=10.0))
+        found = sorted(CLIP.glob("segments/*/video.mp4"))
+    return found[0].parent
+
+
+def end_to_end(runs: int) -> None:
+    from fusion.lane_tracking import track_lanes
+    from fusion.types import FrameLane
+    from geometry.camera_file import camera_from_json
+    from geometry.transforms import transform_points
+    from model.lane_detector import NetworkLaneDetector
+    from model.segment_data import decode_video
+
+    folder = clip_folder()
+    decode_s = []
+    for _ in range(3):
+        start = time.perf_counter()
+        frames, _, _ = decode_video(folder / "video.mp4")
+        decode_s.append((time.perf_counter() - start) / len(frames))
+    camera = camera_from_json(json.loads((folder / "calibration.json").read_text()), "clip")
+    poses = json.loads((folder / "poses.json").read_text())["frames"]
+    T = np.array([f["T_enu_from_ego"] for f in poses])
+    picked = np.linspace(0, len(frames) - 1, min(runs, len(frames))).round().astype(int)
+    rows = [("decode one frame (H.264, 480x320)", statistics.median(decode_s))]
+    for refine in (False, True):
+        detector = NetworkLaneDetector(refine=refine, device="cpu")
+        detector.detect(frames[0], camera.K, camera.T_cam_from_ego)  # warm-up
+        times, found = [], []
+        for i in picked:
+            start = time.perf_counter()
+            lanes = detector.detect(frames[i], camera.K, camera.T_cam_from_ego)
+            times.append(time.perf_counter() - start)
+            found += [FrameLane(transform_points(T[i], ln.points), ln.category, ln.score, int(i))
+                      for ln in lanes if len(ln.points) >= 2]  # fmt: skip
+        name = "network + proposals" + (" + second stage" if refine else "")
+        rows.append((name, statistics.median(times)))
+    start = time.perf_counter()
+    track_lanes(found, T[:, :3, 3])
+    tracking_s = (time.perf_counter() - start) / len(picked)
+    rows.append(("tracking (per frame, over the clip)", tracking_s))
+    total = rows[0][1] + rows[2][1] + rows[3][1]
+    print(f"\nend to end per detected frame, shipped tiny weights ({len(picked)} frames)")
+    print(f"{'step':<40} {'ms':>7} {'frames/s':>9}")
+    for name, s in rows:
+        print(f"{name:<40} {1000 * s:7.1f} {1 / s:9.2f}")
+    name = "decode + network + second stage + tracking"
+    print(f"{name:<40} {1000 * total:7.1f} {1 / total:9.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=20)
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--no-end-to-end", action="store_true", help="the networks' rows only")
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -83,6 +151,8 @@ def main() -> None:
         print(f"{name:<14} {1 / t:9.2f} {gflop:13.2f} {rate:8.1f} {rate / peak:9.1%}")
     rss_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     print(f"peak resident memory: {rss_gib:.2f} GiB")
+    if not args.no_end_to_end:
+        end_to_end(args.runs)
 
 
 if __name__ == "__main__":

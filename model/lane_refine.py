@@ -35,36 +35,43 @@ MAX_SHIFT_M = 0.8
 KERBS = (20, 21)
 
 
-def _ridge(sums: np.ndarray, u0: float, reach: float, half: float) -> float | None:
+def _ridges(sums: np.ndarray, u0: np.ndarray, reach: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Sub-pixel position of the strongest paint-like ridge within ``reach`` pixels of ``u0``
-    in an image row given by its running sums ``sums`` (``W + 1``, a leading zero), or None."""
-    W = len(sums) - 1
-    h = max(1, round(half))
-    lo, hi = int(np.floor(u0 - reach)), int(np.ceil(u0 + reach)) + 1
-    if lo - 3 * h - 1 < 0 or hi + 3 * h + 1 > W:
-        return None
-    u = np.arange(lo, hi)
+    in each of the image rows given by their running sums ``sums (n, W + 1)`` (a leading
+    zero), nan where a row has none (too weak, at the window's edge, or a window that does
+    not fit inside the image)."""
+    W = sums.shape[1] - 1
+    h = np.maximum(1, np.round(half)).astype(int)
+    lo, hi = np.floor(u0 - reach).astype(int), np.ceil(u0 + reach).astype(int) + 1
+    out = np.full(len(u0), np.nan)
+    fits = (lo - 3 * h - 1 >= 0) & (hi + 3 * h + 1 <= W)
+    if not fits.any():
+        return out
+    sums, lo, hi, h = sums[fits], lo[fits], hi[fits], h[fits]
+    n = hi - lo  # each window's length
+    u = lo[:, None] + np.arange(n.max())[None, :]
+    inside = np.arange(n.max())[None, :] < n[:, None]
+    u = np.where(inside, u, lo[:, None])  # padding reads a valid pixel and is masked below
+    hh = h[:, None]
+    rows = np.arange(len(u))[:, None]
 
-    def box(centre):  # mean of the band [centre - h, centre + h]
-        return (sums[centre + h + 1] - sums[centre - h]) / (2 * h + 1)
+    def box(centre):  # mean of the band [centre - h, centre + h] in each row
+        return (sums[rows, centre + hh + 1] - sums[rows, centre - hh]) / (2 * hh + 1)
 
-    resp = box(u) - 0.5 * (box(u - 2 * h - 1) + box(u + 2 * h + 1))
-    k = int(np.argmax(resp))
-    if resp[k] < MIN_CONTRAST or k == 0 or k == len(resp) - 1:
-        return None
-    a, b, d = resp[k - 1], resp[k], resp[k + 1]
+    resp = box(u) - 0.5 * (box(u - 2 * hh - 1) + box(u + 2 * hh + 1))
+    resp = np.where(inside, resp, -np.inf)
+    k = resp.argmax(1)
+    i = np.arange(len(k))
+    ok = (resp[i, k] >= MIN_CONTRAST) & (k > 0) & (k < n - 1)
+    a = resp[i, np.maximum(k - 1, 0)]
+    d = resp[i, np.minimum(k + 1, n - 1)]
+    b = resp[i, k]
     denom = a - 2 * b + d
-    offset = 0.5 * (a - d) / denom if denom < 0 else 0.0
-    return float(u[k] + offset + 0.5)  # pixel centres at +0.5
-
-
-def _lift(K_inv, R_ego_from_cam, t_ego_cam, u: float, v: float, z: float) -> np.ndarray | None:
-    """The ego point on the plane ``z`` seen at pixel ``(u, v)``."""
-    ray = R_ego_from_cam @ (K_inv @ np.array([u, v, 1.0]))
-    if abs(ray[2]) < 1e-6:
-        return None
-    s = (z - t_ego_cam[2]) / ray[2]
-    return t_ego_cam + s * ray if s > 0 else None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        offset = np.where(denom < 0, 0.5 * (a - d) / np.where(denom < 0, denom, -1.0), 0.0)
+    found = np.where(ok, u[i, k] + offset + 0.5, np.nan)  # pixel centres at +0.5
+    out[np.flatnonzero(fits)] = found
+    return out
 
 
 def refine_lane(
@@ -80,29 +87,25 @@ def refine_lane(
     if len(y) < MIN_SUPPORT:
         return lane
     x, z = np.interp(y, pts[:, 1], pts[:, 0]), np.interp(y, pts[:, 1], pts[:, 2])
-    T_ego_from_cam = se3_inverse(T_cam_from_ego)
-    R, t = T_ego_from_cam[:3, :3], T_ego_from_cam[:3, 3]
-    K_inv = np.linalg.inv(K)
     uv, depth = project_with(projection_image_from_ego(K, T_cam_from_ego), np.stack([x, y, z], 1))
-    fx = K[0, 0]
-    H = row_sums.shape[0]
-    ys, shifts = [], []
-    for (u, v), zc, yi, zi in zip(uv, depth, y, z):
-        if zc < 1.0:
-            continue
-        row = int(np.floor(v))
-        if not 0 <= row < H:
-            continue
-        found = _ridge(row_sums[row], u, fx * SEARCH_M / zc, 0.5 * fx * PAINT_M / zc)
-        if found is None:
-            continue
-        p = _lift(K_inv, R, t, found, row + 0.5, zi)
-        if p is not None:
-            ys.append(yi)
-            shifts.append(p[0] - np.interp(p[1], y, x))
-    if len(shifts) < MIN_SUPPORT:
+    row = np.floor(uv[:, 1]).astype(int)
+    ok = (depth >= 1.0) & (row >= 0) & (row < row_sums.shape[0])
+    if ok.sum() < MIN_SUPPORT:
         return lane
-    ys, shifts = np.array(ys), np.array(shifts)
+    fx, zc = K[0, 0], depth[ok]
+    found = _ridges(row_sums[row[ok]], uv[ok, 0], fx * SEARCH_M / zc, 0.5 * fx * PAINT_M / zc)
+    # Each ridge lifted onto the plane at the proposal's height there.
+    T_ego_from_cam = se3_inverse(T_cam_from_ego)
+    pix = np.stack([found, row[ok] + 0.5, np.ones(len(found))], 1)
+    ray = pix @ (T_ego_from_cam[:3, :3] @ np.linalg.inv(K)).T
+    t = T_ego_from_cam[:3, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (z[ok] - t[2]) / ray[:, 2]
+    good = np.isfinite(found) & (np.abs(ray[:, 2]) >= 1e-6) & (s > 0)
+    if good.sum() < MIN_SUPPORT:
+        return lane
+    p = t + s[good, None] * ray[good]
+    ys, shifts = y[ok][good], p[:, 0] - np.interp(p[:, 1], y, x)
     fit = _robust_line(ys, shifts)
     if fit is None:
         return lane

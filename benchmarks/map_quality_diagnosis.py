@@ -1,24 +1,33 @@
 """Where the map-quality benchmark's error comes from, read from the database its last run
 left (run ``benchmarks/map_quality.py`` first):
 
-- the detector's scatter: each detection's nearest 30 m, its median offset from the true line
+- the detections' scatter: each detection's nearest 30 m, its median offset from the true line
   it lies nearest, per traversal and true line: the standard deviation and the correlation of
-  successive detections (only offsets within 1.5 m, half a lane, are counted);
+  successive detections (only offsets within 1.5 m, half a lane, are counted), and the median
+  distance of a detection from its nearest true line over all of them. Each four ways: placed
+  where the worker put them (its trajectory over the GPS, each traversal shifted by the one
+  offset that best lays it onto the true map) or placed with the simulator's true poses
+  (each detection taken back into the ego frame of the worker's pose, its position on the
+  driven path heading along it, and put down at the true pose: the detector and the camera
+  alone); as stored, or followed through the frames here (``fusion.lane_tracking``, as the
+  lane worker does by default: for a database filled with ``LANEMAP_LANE_TRACKING=0``);
+- with ``--redetect``, two more rows: the recorded frames detected again (the shipped network
+  and its second stage, at the service's 2 frames a second) with each segment's true camera
+  and put down at the true poses, as detected and tracked: the detector alone, without the
+  self-calibrated camera's error;
 - fusion with each traversal's offset taken from the true map (an oracle) instead of
   estimated: what fusion would reach if the offsets were right.
 
-    python benchmarks/map_quality_diagnosis.py [--track]
-
-``--track`` first follows each traversal's stored lanes through its frames as the lane worker
-does (``fusion.lane_tracking``): for a database the service filled with
-``LANEMAP_LANE_TRACKING=0`` (or before the worker tracked), to see what tracking changes.
+    python benchmarks/map_quality_diagnosis.py [--redetect]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
+from datetime import datetime
 from pathlib import Path
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
@@ -34,7 +43,7 @@ from fusion.fuse import fuse  # noqa: E402
 from fusion.lane_tracking import track_lanes  # noqa: E402
 from fusion.offsets import MapPoints, search_offset  # noqa: E402
 from fusion.traversal_lines import traversal_lines  # noqa: E402
-from fusion.types import FusionConfig  # noqa: E402
+from fusion.types import FrameLane, FusionConfig, Traversal  # noqa: E402
 from geometry.polyline import arc_length  # noqa: E402
 from geometry.station_frame import StationFrame  # noqa: E402
 from mapping_service.core.database import make_engine, session_factory  # noqa: E402
@@ -78,26 +87,110 @@ def scatter(trav, truth) -> tuple[float, float]:
     return float(np.median(stds)), float(np.median(corrs))
 
 
+def nearest_distance(trav, truth) -> float:
+    """The median over all detections of the distance of a detection's nearest 30 m from the
+    true line it lies nearest."""
+    frames = [StationFrame(t) for t in truth]
+    out = []
+    for t in trav:
+        for lane in t.lanes:
+            near = lane.points[arc_length(lane.points[:, :2]) <= 30.0, :2]
+            if len(near) >= 2:
+                out.append(min(abs(float(np.median(f.project(near)[1]))) for f in frames))
+    return float(np.median(out))
+
+
 def tracked(t):
-    lanes = tuple(r.lane for r in track_lanes(t.lanes, t.path))
-    return dataclasses.replace(t, lanes=lanes)
+    return dataclasses.replace(t, lanes=tuple(r.lane for r in track_lanes(t.lanes, t.path)))
+
+
+def shifted(t, ref, cfg):
+    """The traversal moved by the one offset that best lays its detections onto the map."""
+    near = [ln.points[arc_length(ln.points[:, :2]) <= 30.0, :2] for ln in t.lanes]
+    if not near:
+        return t
+    pts = np.concatenate(near)
+    o = np.array([*search_offset(pts, np.ones(len(pts)), ref, cfg), 0.0])
+    lanes = tuple(dataclasses.replace(ln, points=ln.points + o) for ln in t.lanes)
+    return dataclasses.replace(t, lanes=lanes, path=t.path + o)
+
+
+def true_poses() -> dict[datetime, np.ndarray]:
+    """Each recorded traversal's true ``T_enu_from_ego`` per video frame, by its start time."""
+    out = {}
+    for folder in traversals():
+        start = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
+        frames = json.loads((folder / "poses.json").read_text())["frames"]
+        out[datetime.fromisoformat(start)] = np.array([f["T_enu_from_ego"] for f in frames])
+    return out
+
+
+def placed_truly(t, poses: np.ndarray):
+    """The traversal's detections put down at the true poses (see the module's text)."""
+    path = t.path[:, :2]
+    every = max(1, round(len(poses) / len(path)))  # video frames per point of the path
+    ahead = np.gradient(path, axis=0)
+    ahead /= np.linalg.norm(ahead, axis=1, keepdims=True)
+    lanes = []
+    for ln in t.lanes:
+        j = min(ln.frame_index // every, len(path) - 1)
+        h = ahead[j]
+        rel = ln.points[:, :2] - path[j]
+        ego = np.column_stack([rel @ [h[1], -h[0]], rel @ h, ln.points[:, 2] - t.path[j, 2]])
+        T = poses[min(ln.frame_index, len(poses) - 1)]
+        lanes.append(dataclasses.replace(ln, points=ego @ T[:3, :3].T + T[:3, 3]))
+    return dataclasses.replace(t, lanes=tuple(lanes))
+
+
+def redetected(every_s: float = 0.5) -> list[Traversal]:
+    """Each recorded traversal detected again with its true camera, at its true poses."""
+    from geometry.camera_file import camera_from_json
+    from model.lane_detector import NetworkLaneDetector
+    from model.segment_data import decode_video
+
+    detector, out = NetworkLaneDetector(device="cpu"), []
+    for folder in traversals():
+        camera = camera_from_json(json.loads((folder / "calibration.json").read_text()), "truth")
+        poses = json.loads((folder / "poses.json").read_text())["frames"]
+        T = np.array([f["T_enu_from_ego"] for f in poses])
+        frames, fps, _ = decode_video(folder / "video.mp4")
+        lanes = []
+        for c in range(0, min(len(frames), len(T)), max(1, round(every_s * fps))):
+            for ln in detector.detect(frames[c], camera.K, camera.T_cam_from_ego):
+                if len(ln.points) >= 2:
+                    pts = ln.points @ T[c, :3, :3].T + T[c, :3, 3]
+                    lanes.append(FrameLane(pts, ln.category, ln.score, c))
+        out.append(Traversal(folder.name, 0, folder.name, datetime.now(), 1.0, tuple(lanes),
+                             T[:, :3, 3]))  # fmt: skip
+    return out
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--track", action="store_true", help="track the stored lanes first")
+    ap.add_argument("--redetect", action="store_true", help="detect again with the true cameras")
     args = ap.parse_args()
     truth, stretch, enu, _ = world_truth(traversals()[0])
     trav = load(enu)
-    if args.track:
-        trav = [tracked(t) for t in trav]
-    std, corr = scatter(trav, truth)
-    print(
-        f"{len(trav)} traversals{' (tracked here)' if args.track else ''}; a detection's "
-        f"offset from its true line: std {std:.2f} m "
-        f"(median over traversals and lines); successive detections correlated {corr:.2f}"
-    )
     cfg = FusionConfig()
+    ref = MapPoints.of(truth)
+    poses = true_poses()
+    print(f"{len(trav)} traversals; each detection's nearest 30 m against the true lines")
+    print("| placed | lanes | offset std (per line) | successive correlated | median distance |")
+    print("|---|---|---|---|---|")
+    placements = (("by the worker, shifted", lambda t: shifted(t, ref, cfg)),
+                  ("at the true poses", lambda t: placed_truly(t, poses[t.seen_at])))  # fmt: skip
+    for placed, put in placements:
+        for name, how in (("as stored", lambda t: t), ("tracked here", tracked)):
+            ts = [how(put(t)) for t in trav if t.path is not None]
+            std, corr = scatter(ts, truth)
+            dist = nearest_distance(ts, truth)
+            print(f"| {placed} | {name} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
+    if args.redetect:
+        again = redetected()
+        for name, ts in (("as detected", again), ("tracked", [tracked(t) for t in again])):
+            std, corr = scatter(ts, truth)
+            dist = nearest_distance(ts, truth)
+            print(f"| true camera and poses | {name} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
     lines = {t.segment_id: traversal_lines(t, cfg) for t in trav}
     ref = MapPoints.of(truth)
     oracle = {}

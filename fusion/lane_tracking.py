@@ -5,8 +5,10 @@ line it saw stays where it is in the world; so every detection is put along the 
 path as ``(s, d)`` (station, signed offset), linked frame by frame to the track whose latest
 detection runs beside it, and each track's offset and height are smoothed along the station
 (a robust local-linear fit under a Gaussian window). Each detection comes back as the track's
-smoothed line over the stretch it covered. A track seen in too few frames is a flicker of the
-detector, not a line, and is dropped."""
+smoothed line over the stretch it covered, up to ``near_m`` along it: further out a detection
+is too unsure to keep (in corners the network's lines run straight on and bend off by metres;
+fusion reads only the nearest 35 m of each anyway). A track seen in too few frames is a flicker
+of the detector, not a line, and is dropped."""
 
 from __future__ import annotations
 
@@ -28,16 +30,20 @@ KERBS = (20, 21)
 class TrackingConfig:
     #: A detection continues a track when its median offset lies within this (m) of the
     #: track's latest ``link_members`` detections (their mean) over the stations it covers.
-    link_m: float = 1.75
+    link_m: float = 1.2
     link_members: int = 3
-    #: Only a detection's nearest stretch (m along it) is compared when linking.
-    link_range_m: float = 25.0
+    #: Only a detection's nearest stretch (m along it) is linked, smoothed and kept. These and
+    #: the limits below were chosen on the map-quality recordings detected again with the
+    #: true cameras (``benchmarks/map_quality_diagnosis.py --redetect``): of 35 m, 1.75 m,
+    #: 6 m and 3 frames, the fused lines' lateral p50 fell from 0.51 m (untracked) to 0.47 m;
+    #: with these, to 0.29 m, AP@1.0 m 0.58 -> 0.54, completeness within 0.5 m 0.55 -> 0.59.
+    near_m: float = 25.0
     #: A track with no detection in this many successive detected frames has ended.
     max_miss: int = 3
     #: A track needs detections in this many frames; fewer is a flicker, dropped.
-    min_frames: int = 3
+    min_frames: int = 4
     #: The smoothing window along the station: its standard deviation (m).
-    bandwidth_m: float = 6.0
+    bandwidth_m: float = 4.0
     #: Huber scale (m) of the robust fit's residuals.
     huber_m: float = 0.3
     #: A point's weight halves at this distance (m) along its detection from its nearest point.
@@ -62,21 +68,27 @@ def _same_kind(a: int, b: bool) -> bool:
     return (a in KERBS) == b
 
 
-def _gap(latest: list[np.ndarray], near: np.ndarray) -> float:
-    """Median lateral gap between a detection's near ``(s, d)`` and the mean of a track's
-    latest detections (stations beyond one's ends take its nearest offset)."""
-    ref = np.zeros(len(near))
-    for sd in latest:
-        order = np.argsort(sd[:, 0])
-        ref += np.interp(near[:, 0], sd[order, 0], sd[order, 1]) / len(latest)
-    return float(abs(np.median(near[:, 1] - ref)))
+def _gap(latest: list[np.ndarray], sd: np.ndarray) -> float:
+    """Median lateral gap between a detection's ``(s, d)`` and a track's latest detections
+    over the stations both cover (each station against the mean of those covering it); inf
+    where they share no station."""
+    total, count = np.zeros(len(sd)), np.zeros(len(sd))
+    for other in latest:
+        order = np.argsort(other[:, 0])
+        s, d = other[order, 0], other[order, 1]
+        inside = (sd[:, 0] >= s[0]) & (sd[:, 0] <= s[-1])
+        total[inside] += np.interp(sd[inside, 0], s, d)
+        count[inside] += 1
+    both = count > 0
+    if both.sum() < 2:
+        return np.inf
+    return float(abs(np.median(sd[both, 1] - total[both] / count[both])))
 
 
 def associate(lanes: Sequence[FrameLane], sd: list[np.ndarray], cfg: TrackingConfig):
     """The tracks as lists of detection indices, linked in frame order (each frame's
     detections to distinct tracks, nearest pairs first)."""
     ranks = {f: r for r, f in enumerate(sorted({ln.frame_index for ln in lanes}))}
-    near = [p[arc_length(ln.points[:, :2]) <= cfg.link_range_m] for ln, p in zip(lanes, sd)]
     tracks: list[_Track] = []
     by_frame: dict[int, list[int]] = {}
     for i, ln in enumerate(lanes):
@@ -84,10 +96,10 @@ def associate(lanes: Sequence[FrameLane], sd: list[np.ndarray], cfg: TrackingCon
     for rank in sorted(by_frame):
         live = [t for t in tracks if rank - t.last_rank <= cfg.max_miss]
         pairs = sorted(
-            (_gap([sd[m] for m in t.members[-cfg.link_members :]], near[i]), i, k)
+            (_gap([sd[m] for m in t.members[-cfg.link_members :]], sd[i]), i, k)
             for i in by_frame[rank]
             for k, t in enumerate(live)
-            if len(near[i]) and _same_kind(lanes[i].category, t.kerb)
+            if _same_kind(lanes[i].category, t.kerb)
         )
         used_i, used_t = set(), set()
         for gap, i, k in pairs:
@@ -139,11 +151,16 @@ def track_lanes(
     ``min_frames`` frames, each moved onto its track's smoothed line, in the order given.
     ``path`` ``(n, 2+)`` is where the vehicle drove (ENU)."""
     cfg = cfg or TrackingConfig()
-    keep = [i for i, ln in enumerate(lanes) if len(ln.points) >= 2]
-    if not keep or path is None or len(path) < 2 or arc_length(path[:, :2])[-1] < 1.0:
+    if path is None or len(path) < 2 or arc_length(path[:, :2])[-1] < 1.0:
+        return []
+    keep, sub = [], []
+    for i, ln in enumerate(lanes):
+        near = ln.points[arc_length(ln.points[:, :2]) <= cfg.near_m]
+        if len(near) >= 2:
+            keep.append(i), sub.append(dataclasses.replace(ln, points=near))
+    if not sub:
         return []
     frame = path_frame(path)
-    sub = [lanes[i] for i in keep]
     sd = [np.column_stack(frame.project(ln.points)) for ln in sub]
     out = []
     for t, members in enumerate(associate(sub, sd, cfg)):

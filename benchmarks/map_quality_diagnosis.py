@@ -160,8 +160,10 @@ def redetected(every_s: float = 0.5) -> list[Traversal]:
                 if len(ln.points) >= 2:
                     pts = ln.points @ T[c, :3, :3].T + T[c, :3, 3]
                     lanes.append(FrameLane(pts, ln.category, ln.score, c))
-        out.append(Traversal(folder.name, 0, folder.name, datetime.now(), 1.0, tuple(lanes),
-                             T[:, :3, 3]))  # fmt: skip
+        start = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
+        device = json.loads((folder / "calibration.json").read_text()).get("device_id", "")
+        out.append(Traversal(folder.name, 0, device, datetime.fromisoformat(start), 1.0,
+                             tuple(lanes), T[:, :3, 3]))  # fmt: skip
     return out
 
 
@@ -185,12 +187,16 @@ def main() -> int:
             std, corr = scatter(ts, truth)
             dist = nearest_distance(ts, truth)
             print(f"| {placed} | {name} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
+    again = {}
     if args.redetect:
-        again = redetected()
-        for name, ts in (("as detected", again), ("tracked", [tracked(t) for t in again])):
+        raw = redetected()
+        again = {"true camera and poses, as detected": raw,
+                 "true camera and poses, tracked": [tracked(t) for t in raw]}  # fmt: skip
+        for name, ts in again.items():
             std, corr = scatter(ts, truth)
             dist = nearest_distance(ts, truth)
-            print(f"| true camera and poses | {name} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
+            placed, _, lanes = name.partition(", ")
+            print(f"| {placed} | {lanes} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
     lines = {t.segment_id: traversal_lines(t, cfg) for t in trav}
     ref = MapPoints.of(truth)
     oracle = {}
@@ -201,15 +207,19 @@ def main() -> int:
             oracle[t.segment_id] = [dataclasses.replace(ln, points=ln.points + [*o, 0.0])
                                     for ln in lines[t.segment_id]]  # fmt: skip
     pinned = dataclasses.replace(cfg, offset_search_m=0.0, offset_prior_m=1e-6)
-    print("| offsets | lanes seen by | AP@1.0 | lateral p50 | p90 | correct 0.5 m |")
-    print("|---|---|---|---|---|---|")
-    for name, result in (("estimated", fuse(trav, cfg, lines=lines)),
-                         ("from the true map", fuse(trav, pinned, lines=oracle))):  # fmt: skip
+    print("| traversals' offsets | lanes seen by | AP@0.5 | AP@1.0 | lateral p50 | p90 "
+          "| correct 0.5 m |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    results = {"estimated": fuse(trav, cfg, lines=lines),
+               "from the true map": fuse(trav, pinned, lines=oracle)}  # fmt: skip
+    results.update({name: fuse(ts, pinned) for name, ts in again.items()})  # no GPS error
+    for name, result in results.items():
         for k in (1, 3, 6):
             sel = [ln for ln in result.lanes if ln.n_observations >= k]
             r = score(truth, [ln.points[:, :2] for ln in sel], [ln.confidence for ln in sel],
                       stretch)  # fmt: skip
-            print(f"| {name} | {k}+ | {r['ap_1_0']:.2f} | {r['lateral_p50_m']:.2f} m | "
+            print(f"| {name} | {k}+ | {r['ap_0_5']:.2f} | {r['ap_1_0']:.2f} | "
+                  f"{r['lateral_p50_m']:.2f} m | "
                   f"{r['lateral_p90_m']:.2f} m | {r['correctness_0_5']:.2f} |")  # fmt: skip
     return 0
 

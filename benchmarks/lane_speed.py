@@ -80,12 +80,13 @@ def clip_folder() -> Path:
     return found[0].parent
 
 
-def end_to_end(runs: int) -> None:
+def end_to_end() -> None:
     from fusion.lane_tracking import track_lanes
     from fusion.types import FrameLane
     from geometry.camera_file import camera_from_json
     from geometry.transforms import transform_points
     from model.lane_detector import NetworkLaneDetector
+    from model.lane_refine import refine_lanes
     from model.segment_data import decode_video
 
     folder = clip_folder()
@@ -97,25 +98,28 @@ def end_to_end(runs: int) -> None:
     camera = camera_from_json(json.loads((folder / "calibration.json").read_text()), "clip")
     poses = json.loads((folder / "poses.json").read_text())["frames"]
     T = np.array([f["T_enu_from_ego"] for f in poses])
-    picked = np.linspace(0, len(frames) - 1, min(runs, len(frames))).round().astype(int)
-    rows = [("decode one frame (H.264, 480x320)", statistics.median(decode_s))]
-    for refine in (False, True):
-        detector = NetworkLaneDetector(refine=refine, device="cpu")
-        detector.detect(frames[0], camera.K, camera.T_cam_from_ego)  # warm-up
-        times, found = [], []
-        for i in picked:
-            start = time.perf_counter()
-            lanes = detector.detect(frames[i], camera.K, camera.T_cam_from_ego)
-            times.append(time.perf_counter() - start)
-            found += [FrameLane(transform_points(T[i], ln.points), ln.category, ln.score, int(i))
-                      for ln in lanes if len(ln.points) >= 2]  # fmt: skip
-        name = "network + proposals" + (" + second stage" if refine else "")
-        rows.append((name, statistics.median(times)))
+    picked = np.arange(0, len(frames), 2)  # 30 frames
+    detector = NetworkLaneDetector(refine=False, device="cpu")
+    detector.detect(frames[0], camera.K, camera.T_cam_from_ego)  # warm-up
+    network_s, refine_s, found = [], [], []
+    for i in picked:
+        start = time.perf_counter()
+        lanes = detector.detect(frames[i], camera.K, camera.T_cam_from_ego)
+        network_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        lanes = refine_lanes(frames[i], camera.K, camera.T_cam_from_ego, lanes)
+        refine_s.append(time.perf_counter() - start)
+        found += [FrameLane(transform_points(T[i], ln.points), ln.category, ln.score, int(i))
+                  for ln in lanes if len(ln.points) >= 2]  # fmt: skip
     start = time.perf_counter()
     track_lanes(found, T[:, :3, 3])
-    tracking_s = (time.perf_counter() - start) / len(picked)
-    rows.append(("tracking (per frame, over the clip)", tracking_s))
-    total = rows[0][1] + rows[2][1] + rows[3][1]
+    rows = [
+        ("decode one frame (H.264, 480x320)", statistics.median(decode_s)),
+        ("network + proposals", statistics.median(network_s)),
+        ("second stage", statistics.median(refine_s)),
+        ("tracking (per frame, over the clip)", (time.perf_counter() - start) / len(picked)),
+    ]
+    total = sum(s for _, s in rows)
     print(f"\nend to end per detected frame, shipped tiny weights ({len(picked)} frames)")
     print(f"{'step':<40} {'ms':>7} {'frames/s':>9}")
     for name, s in rows:
@@ -152,7 +156,7 @@ def main() -> None:
     rss_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     print(f"peak resident memory: {rss_gib:.2f} GiB")
     if not args.no_end_to_end:
-        end_to_end(args.runs)
+        end_to_end()
 
 
 if __name__ == "__main__":

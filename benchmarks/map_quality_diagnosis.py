@@ -16,7 +16,8 @@ left (run ``benchmarks/map_quality.py`` first):
   and put down at the true poses, as detected and tracked: the detector alone, without the
   self-calibrated camera's error;
 - fusion with each traversal's offset taken from the true map (an oracle) instead of
-  estimated: what fusion would reach if the offsets were right.
+  estimated: what fusion would reach if the offsets were right;
+- the cameras the service fitted against the true ones (focal length, height, pitch).
 
     python benchmarks/map_quality_diagnosis.py [--redetect]
 """
@@ -47,7 +48,7 @@ from fusion.types import FrameLane, FusionConfig, Traversal  # noqa: E402
 from geometry.polyline import arc_length  # noqa: E402
 from geometry.station_frame import StationFrame  # noqa: E402
 from mapping_service.core.database import make_engine, session_factory  # noqa: E402
-from mapping_service.core.tables import Segment  # noqa: E402
+from mapping_service.core.tables import Calibration, Segment  # noqa: E402
 from mapping_service.map import fusion_repository as repo  # noqa: E402
 from mapping_service.map import fusion_rows as rows  # noqa: E402
 
@@ -167,6 +168,38 @@ def redetected(every_s: float = 0.5) -> list[Traversal]:
     return out
 
 
+def camera_errors() -> None:
+    """The fitted cameras against the recording's true ones."""
+    truth = {}
+    for folder in traversals():
+        start = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
+        truth[datetime.fromisoformat(start).replace(tzinfo=None)] = json.loads(
+            (folder / "calibration.json").read_text()
+        )
+    engine = make_engine(f"sqlite:///{DATA / 'service' / 'lanemap.sqlite'}")
+    with session_factory(engine)() as s:
+        query = select(Segment.recorded_at, Calibration.verdict, Calibration.result).join(
+            Calibration, Calibration.segment_id == Segment.id
+        )
+        rows = s.execute(query).all()
+    engine.dispose()
+    focal, height, pitch, verdicts = [], [], [], []
+    for recorded_at, verdict, got in rows:
+        true = truth.get(recorded_at.replace(tzinfo=None))
+        if true is None or got.get("camera_height_m") is None:
+            continue
+        fx = got["K"][0][0] if "K" in got else got["intrinsic"][0][0]
+        focal.append(100 * (fx / true["intrinsic"][0][0] - 1))
+        height.append(got["camera_height_m"] - true["camera_height_m"])
+        pitch.append(got["pitch_deg"] - true["pitch_deg"])
+        verdicts.append(verdict)
+    print(f"\nthe fitted cameras ({len(focal)} segments, {verdicts.count('calibrated')} "
+          "'calibrated'): error median (min to max)")  # fmt: skip
+    for name, v, unit in (("focal length", focal, "%"), ("height", height, " m"),
+                          ("pitch", pitch, " deg")):  # fmt: skip
+        print(f"  {name}: {np.median(v):+.2f}{unit} ({min(v):+.2f} to {max(v):+.2f})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--redetect", action="store_true", help="detect again with the true cameras")
@@ -221,6 +254,7 @@ def main() -> int:
             print(f"| {name} | {k}+ | {r['ap_0_5']:.2f} | {r['ap_1_0']:.2f} | "
                   f"{r['lateral_p50_m']:.2f} m | "
                   f"{r['lateral_p90_m']:.2f} m | {r['correctness_0_5']:.2f} |")  # fmt: skip
+    camera_errors()
     return 0
 
 

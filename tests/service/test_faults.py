@@ -111,7 +111,10 @@ def test_the_api_answers_503_while_the_database_is_down_and_recovers(live, tmp_p
 
 
 def test_the_same_segment_processed_twice_at_once_gives_one_result(live, corner):
-    env = live(LANEMAP_LANE_DETECTOR_FACTORY=FAKE_DETECTOR, LANEMAP_FAKE_DETECT_S="0.3")
+    # Each detection stored as it came (no tracking, which keeps a subset: test_workers), so
+    # that one set of observations has an exact count.
+    env = live(LANEMAP_LANE_DETECTOR_FACTORY=FAKE_DETECTOR, LANEMAP_FAKE_DETECT_S="0.3",
+               LANEMAP_LANE_TRACKING="0")  # fmt: skip
     env.run("migrate")
     client = start_api(env)
     env.start("calibrator", "worker", "--queues", "calibration")
@@ -139,7 +142,9 @@ def test_the_same_segment_processed_twice_at_once_gives_one_result(live, corner)
 
 
 def test_sigterm_lets_a_worker_finish_its_task(live, corner):
-    env = live(LANEMAP_LANE_DETECTOR_FACTORY=FAKE_DETECTOR, LANEMAP_FAKE_DETECT_S="0.4")
+    # No tracking: the lane stage's one run stores an exact count of observations.
+    env = live(LANEMAP_LANE_DETECTOR_FACTORY=FAKE_DETECTOR, LANEMAP_FAKE_DETECT_S="0.4",
+               LANEMAP_LANE_TRACKING="0")  # fmt: skip
     env.run("migrate")
     client = start_api(env)
     worker = env.start("worker", "worker")

@@ -120,9 +120,10 @@ def _segment_row(env: LiveEnvironment, seg_id: str):
 
 
 def test_a_worker_killed_mid_segment_is_finished_after_restart_without_duplicates(live, corner):
+    # No tracking (test_workers tests it): every detection is stored, an exact count.
     env = live(
         LANEMAP_LANE_DETECTOR_FACTORY=FAKE_DETECTOR, LANEMAP_FAKE_DETECT_S="0.4",
-        LANEMAP_STUCK_AFTER_S="3",
+        LANEMAP_STUCK_AFTER_S="3", LANEMAP_LANE_TRACKING="0",
     )  # fmt: skip
     env.run("migrate")
     client = start_api(env)

@@ -143,14 +143,15 @@ def placed_truly(t, poses: np.ndarray):
     return dataclasses.replace(t, lanes=tuple(lanes))
 
 
-def redetected(every_s: float = 0.5) -> list[Traversal]:
-    """Each recorded traversal detected again with its true camera, at its true poses."""
+def redetected(folders: list[Path] | None = None, every_s: float = 0.5) -> list[Traversal]:
+    """Each recorded traversal (or those given) detected again with its true camera, at its
+    true poses."""
     from geometry.camera_file import camera_from_json
     from model.lane_detector import NetworkLaneDetector
     from model.segment_data import decode_video
 
     detector, out = NetworkLaneDetector(device="cpu"), []
-    for folder in traversals():
+    for folder in traversals() if folders is None else folders:
         camera = camera_from_json(json.loads((folder / "calibration.json").read_text()), "truth")
         poses = json.loads((folder / "poses.json").read_text())["frames"]
         T = np.array([f["T_enu_from_ego"] for f in poses])

@@ -61,6 +61,10 @@ def settings(tmp_path, database_url, broker_url) -> Settings:
         database_url=database_url,
         broker_url=broker_url,
         lane_detector_factory=FAKE_DETECTOR,
+        # Every frame's detections stored as they come: the fake sees the same two straight
+        # lines in every frame, which through the test segment's corner disagree from frame
+        # to frame and which tracking would mostly drop. test_workers turns it on to test it.
+        lane_tracking=False,
         _env_file=None,
     )
 

@@ -56,9 +56,7 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     assert service.queued("map") == [("map.fuse_area", [seg_id])]
     n = row_count(service, "lane_observations")
     detected = len(range(0, 60, 5))  # 10 fps, 2 detected frames per second
-    # Tracked through the frames (fusion.lane_tracking): through the corner some of the
-    # fake's straight lines are flickers of a frame or two and are dropped.
-    assert 0 < n <= 2 * detected and service.ctx.detector().calls == detected
+    assert n == 2 * detected and service.ctx.detector().calls == detected
     assert run_fusion(service.ctx, seg_id) == "mapped"
     # Frames that agree are joined into one lane (the fake's lines are straight in every
     # frame, so through the corner successive frames disagree): fewer lanes than detections,
@@ -93,12 +91,12 @@ def test_the_lane_worker_tracks_each_lane_through_the_frames(service, calibrated
     assert 0 < len(tracked) <= len(each)
     frames = {f for f, _ in each}
     assert {f for f, _ in tracked} <= frames
-    # Each tracked line is its frame's own detection moved onto the track: near it, not on it.
+    # Each tracked line is its frame's own detection (its nearest points) moved onto the
+    # track: near it, not on it.
     moved = []
     for (f, _), line in tracked.items():
-        first = [c for (g, _), c in each.items() if g == f and len(c) == len(line)]
-        gaps = [np.abs(c[:, :2] - line[:, :2]).max() * 111_000 for c in first]
-        moved.append(min(gaps))
+        mine = [c[: len(line)] for (g, _), c in each.items() if g == f and len(c) >= len(line)]
+        moved.append(min(np.abs(c[:, :2] - line[:, :2]).max() * 111_000 for c in mine))
     assert 0.0 < np.median(moved) < 2.0, moved
 
 

@@ -93,8 +93,9 @@ def associate(lanes: Sequence[FrameLane], sd: list[np.ndarray], cfg: TrackingCon
     by_frame: dict[int, list[int]] = {}
     for i, ln in enumerate(lanes):
         by_frame.setdefault(ranks[ln.frame_index], []).append(i)
+    active: list[_Track] = []  # tracks that may still continue
     for rank in sorted(by_frame):
-        live = [t for t in tracks if rank - t.last_rank <= cfg.max_miss]
+        live = active = [t for t in active if rank - t.last_rank <= cfg.max_miss]
         pairs = sorted(
             (_gap([sd[m] for m in t.members[-cfg.link_members :]], sd[i]), i, k)
             for i in by_frame[rank]
@@ -110,21 +111,35 @@ def associate(lanes: Sequence[FrameLane], sd: list[np.ndarray], cfg: TrackingCon
         for i in by_frame[rank]:
             if i not in used_i:
                 tracks.append(_Track([i], rank, lanes[i].category in KERBS))
+                active.append(tracks[-1])
     return [t.members for t in tracks]
+
+
+#: The Gaussian window is cut at this many bandwidths, and the stations are fitted this many at
+#: a time, so that memory stays bounded on a track of any length.
+WINDOW_CUT, CHUNK = 5.0, 256
 
 
 def smooth(s: np.ndarray, y: np.ndarray, w: np.ndarray, at: np.ndarray, bandwidth: float):
     """Local-linear weighted fit of ``y (P, k)`` against ``s (P,)`` at stations ``at (G,)``
     (the weighted mean where the window holds too few stations for a slope)."""
-    u = s[None, :] - at[:, None]
-    k = np.exp(-0.5 * (u / bandwidth) ** 2) * w[None, :]
-    s0, s1, s2 = k.sum(1), (k * u).sum(1), (k * u * u).sum(1)
-    t0, t1 = k @ y, (k * u) @ y
-    det = s0 * s2 - s1 * s1
-    ok = det > 1e-9 * np.maximum(s0 * s2, 1e-12)
-    mean = t0 / np.maximum(s0, 1e-12)[:, None]
-    slope_fit = (s2[:, None] * t0 - s1[:, None] * t1) / np.where(ok, det, 1.0)[:, None]
-    return np.where(ok[:, None], slope_fit, mean)
+    order = np.argsort(s)
+    s, y, w = s[order], y[order], w[order]
+    reach = WINDOW_CUT * bandwidth
+    out = np.zeros((len(at), y.shape[1]))
+    for c in range(0, len(at), CHUNK):
+        g = at[c : c + CHUNK]
+        lo, hi = np.searchsorted(s, [g.min() - reach, g.max() + reach])
+        u = s[None, lo:hi] - g[:, None]
+        k = np.exp(-0.5 * (u / bandwidth) ** 2) * w[None, lo:hi]
+        s0, s1, s2 = k.sum(1), (k * u).sum(1), (k * u * u).sum(1)
+        t0, t1 = k @ y[lo:hi], (k * u) @ y[lo:hi]
+        det = s0 * s2 - s1 * s1
+        ok = det > 1e-9 * np.maximum(s0 * s2, 1e-12)
+        mean = t0 / np.maximum(s0, 1e-12)[:, None]
+        slope_fit = (s2[:, None] * t0 - s1[:, None] * t1) / np.where(ok, det, 1.0)[:, None]
+        out[c : c + CHUNK] = np.where(ok[:, None], slope_fit, mean)
+    return out
 
 
 def _smooth_track(members, lanes, sd, cfg: TrackingConfig) -> list[np.ndarray]:

@@ -81,3 +81,20 @@ def test_flickers_are_dropped():
     sources = {t.source for t in tracked}
     assert sources == set(range(len(lanes) - 3))
     assert track_lanes([], path) == []
+
+
+def test_a_line_followed_for_twenty_kilometres_is_smoothed_in_bounded_pieces():
+    # A long drive: one track of thousands of detections (the smoother fits its
+    # stations a few hundred at a time, so memory does not grow with the track's length).
+    rng = np.random.default_rng(6)
+    x = np.arange(0.0, 20_000.0, 1.0)
+    path = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    starts = np.arange(0.0, 19_900.0, SPACING_M)
+    lanes = [FrameLane(np.column_stack([np.arange(c + 4.0, c + 30.0, 3.0),
+                                        np.full(9, 1.8 + rng.normal(0.0, 0.3)), np.zeros(9)]),
+                       1, 0.8, k) for k, c in enumerate(starts)]  # fmt: skip
+    tracked = track_lanes(lanes, path)
+    assert len(tracked) >= 0.99 * len(lanes)
+    got = np.array([np.median(t.lane.points[:, 1]) for t in tracked])
+    raw = np.array([np.median(ln.points[:, 1]) for ln in lanes])
+    assert np.std(got - 1.8) < 0.6 * np.std(raw - 1.8)

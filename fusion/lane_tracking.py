@@ -3,7 +3,7 @@ what the frames before and after it saw. A detection alone scatters sideways by 
 (nearly independent from frame to frame, ``benchmarks/map_quality_diagnosis.py``), while the
 line it saw stays where it is in the world; so every detection is put along the vehicle's own
 path as ``(s, d)`` (station, signed offset), linked frame by frame to the track whose latest
-detection runs beside it, and each track's offset and height are smoothed along the station
+detections run beside it, and each track's offset and height are smoothed along the station
 (a robust local-linear fit under a Gaussian window). Each detection comes back as the track's
 smoothed line over the stretch it covered, up to ``near_m`` along it: further out a detection
 is too unsure to keep (in corners the network's lines run straight on and bend off by metres;
@@ -33,10 +33,11 @@ class TrackingConfig:
     link_m: float = 1.2
     link_members: int = 3
     #: Only a detection's nearest stretch (m along it) is linked, smoothed and kept. These and
-    #: the limits below were chosen on the map-quality recordings detected again with the
-    #: true cameras (``benchmarks/map_quality_diagnosis.py --redetect``): of 35 m, 1.75 m,
-    #: 6 m and 3 frames, the fused lines' lateral p50 fell from 0.51 m (untracked) to 0.47 m;
-    #: with these, to 0.29 m, AP@1.0 m 0.58 -> 0.54, completeness within 0.5 m 0.55 -> 0.59.
+    #: the limits below were chosen on three of the map-quality recordings detected again
+    #: with the true cameras (as ``benchmarks/map_quality_diagnosis.py --redetect``): with
+    #: 35 m, 1.75 m, 6 m and 3 frames the fused lines' lateral p50 fell from 0.51 m (untracked)
+    #: to 0.47 m; with these to 0.29 m (AP@1.0 m 0.58 -> 0.54, completeness within 0.5 m 0.55
+    #: -> 0.59).
     near_m: float = 25.0
     #: A track with no detection in this many successive detected frames has ended.
     max_miss: int = 3

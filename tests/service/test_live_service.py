@@ -52,7 +52,7 @@ def nearness_to_truth(features: list[dict], corner) -> tuple[float, float]:
     enu = LocalENU(lat0, lon0, 0.0)
 
     def metres(lon_lat: np.ndarray) -> np.ndarray:  # east, north
-        return enu.enu_from_geodetic(lon_lat[:, 1], lon_lat[:, 0], 0.0)[:, :2]
+        return enu.enu_from_geodetic(lon_lat[:, 1], lon_lat[:, 0], np.zeros(len(lon_lat)))[:, :2]
 
     ego = {p["frame"]: metres(np.array([[p["ego_lon"], p["ego_lat"]]]))[0] for p in poses}
     pts, cars = [], []
@@ -88,8 +88,9 @@ def _densify(line: np.ndarray, step: float) -> np.ndarray:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the stored lanes are not yet nearer the true lines than points strewn over the "
-    "road: medians 0.60 m against 0.63 m with the shipped networks (issue 20)",
+    reason="the stored lanes are not yet clearly nearer the true lines than points strewn over "
+    "the road: medians 0.49 m against 0.60 m with the shipped networks, tracked, and the "
+    "self-calibrated camera (issues 20 and 21)",
 )
 def test_the_stored_lanes_lie_near_the_worlds_lines(live, corner):
     # After the one shift that best undoes the GPS receiver's bias, the lanes stored within

@@ -47,6 +47,7 @@ from fusion.traversal_lines import traversal_lines  # noqa: E402
 from fusion.types import FrameLane, FusionConfig, Traversal  # noqa: E402
 from geometry.polyline import arc_length  # noqa: E402
 from geometry.station_frame import StationFrame  # noqa: E402
+from geometry.transforms import transform_points  # noqa: E402
 from mapping_service.core.database import make_engine, session_factory  # noqa: E402
 from mapping_service.core.tables import Calibration, Segment  # noqa: E402
 from mapping_service.map import fusion_repository as repo  # noqa: E402
@@ -68,37 +69,33 @@ def load(enu):
     return out
 
 
-def scatter(trav, truth) -> tuple[float, float]:
+def nearest_part(lane) -> np.ndarray:
+    """A detection's nearest 30 m (2D), the stretch every measure here reads."""
+    return lane.points[arc_length(lane.points[:, :2]) <= 30.0, :2]
+
+
+def scatter(trav, truth) -> tuple[float, float, float]:
+    """The offset std and successive correlation (offsets within 1.5 m, per traversal and true
+    line, median over them) and the median distance to the nearest true line over all
+    detections."""
     frames = [StationFrame(t) for t in truth]
-    stds, corrs = [], []
+    stds, corrs, dist = [], [], []
     for t in trav:
         per_line: dict[int, list[float]] = {}
         for lane in t.lanes:
-            near = lane.points[arc_length(lane.points[:, :2]) <= 30.0, :2]
+            near = nearest_part(lane)
             if len(near) < 2:
                 continue
             d = [float(np.median(f.project(near)[1])) for f in frames]
             k = int(np.argmin(np.abs(d)))
+            dist.append(abs(d[k]))
             if abs(d[k]) < 1.5:
                 per_line.setdefault(k, []).append(d[k])
         for v in per_line.values():
             if len(v) >= 5:
                 stds.append(np.std(v))
                 corrs.append(np.corrcoef(v[:-1], v[1:])[0, 1])
-    return float(np.median(stds)), float(np.median(corrs))
-
-
-def nearest_distance(trav, truth) -> float:
-    """The median over all detections of the distance of a detection's nearest 30 m from the
-    true line it lies nearest."""
-    frames = [StationFrame(t) for t in truth]
-    out = []
-    for t in trav:
-        for lane in t.lanes:
-            near = lane.points[arc_length(lane.points[:, :2]) <= 30.0, :2]
-            if len(near) >= 2:
-                out.append(min(abs(float(np.median(f.project(near)[1]))) for f in frames))
-    return float(np.median(out))
+    return float(np.median(stds)), float(np.median(corrs)), float(np.median(dist))
 
 
 def tracked(t):
@@ -107,7 +104,7 @@ def tracked(t):
 
 def shifted(t, ref, cfg):
     """The traversal moved by the one offset that best lays its detections onto the map."""
-    near = [ln.points[arc_length(ln.points[:, :2]) <= 30.0, :2] for ln in t.lanes]
+    near = [nearest_part(ln) for ln in t.lanes]
     if not near:
         return t
     pts = np.concatenate(near)
@@ -116,14 +113,21 @@ def shifted(t, ref, cfg):
     return dataclasses.replace(t, lanes=lanes, path=t.path + o)
 
 
+def started(folder: Path) -> datetime:
+    """When a recorded traversal started (what it was uploaded with)."""
+    truth = json.loads((folder / "gps_truth.json").read_text())
+    return datetime.fromisoformat(truth["recorded_at"])
+
+
+def poses_of(folder: Path) -> np.ndarray:
+    """A recorded traversal's true ``T_enu_from_ego`` per video frame."""
+    frames = json.loads((folder / "poses.json").read_text())["frames"]
+    return np.array([f["T_enu_from_ego"] for f in frames])
+
+
 def true_poses() -> dict[datetime, np.ndarray]:
-    """Each recorded traversal's true ``T_enu_from_ego`` per video frame, by its start time."""
-    out = {}
-    for folder in traversals():
-        start = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
-        frames = json.loads((folder / "poses.json").read_text())["frames"]
-        out[datetime.fromisoformat(start)] = np.array([f["T_enu_from_ego"] for f in frames])
-    return out
+    """Each recorded traversal's true poses, by its start time."""
+    return {started(folder): poses_of(folder) for folder in traversals()}
 
 
 def placed_truly(t, poses: np.ndarray):
@@ -139,7 +143,7 @@ def placed_truly(t, poses: np.ndarray):
         rel = ln.points[:, :2] - path[j]
         ego = np.column_stack([rel @ [h[1], -h[0]], rel @ h, ln.points[:, 2] - t.path[j, 2]])
         T = poses[min(ln.frame_index, len(poses) - 1)]
-        lanes.append(dataclasses.replace(ln, points=ego @ T[:3, :3].T + T[:3, 3]))
+        lanes.append(dataclasses.replace(ln, points=transform_points(T, ego)))
     return dataclasses.replace(t, lanes=tuple(lanes))
 
 
@@ -152,19 +156,16 @@ def redetected(folders: list[Path] | None = None, every_s: float = 0.5) -> list[
 
     detector, out = NetworkLaneDetector(device="cpu"), []
     for folder in traversals() if folders is None else folders:
-        camera = camera_from_json(json.loads((folder / "calibration.json").read_text()), "truth")
-        poses = json.loads((folder / "poses.json").read_text())["frames"]
-        T = np.array([f["T_enu_from_ego"] for f in poses])
+        cal = json.loads((folder / "calibration.json").read_text())
+        camera, T = camera_from_json(cal, "truth"), poses_of(folder)
         frames, fps, _ = decode_video(folder / "video.mp4")
         lanes = []
         for c in range(0, min(len(frames), len(T)), max(1, round(every_s * fps))):
             for ln in detector.detect(frames[c], camera.K, camera.T_cam_from_ego):
                 if len(ln.points) >= 2:
-                    pts = ln.points @ T[c, :3, :3].T + T[c, :3, 3]
+                    pts = transform_points(T[c], ln.points)
                     lanes.append(FrameLane(pts, ln.category, ln.score, c))
-        start = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
-        device = json.loads((folder / "calibration.json").read_text()).get("device_id", "")
-        out.append(Traversal(folder.name, 0, device, datetime.fromisoformat(start), 1.0,
+        out.append(Traversal(folder.name, 0, cal.get("device_id", ""), started(folder), 1.0,
                              tuple(lanes), T[:, :3, 3]))  # fmt: skip
     return out
 
@@ -173,10 +174,8 @@ def camera_errors() -> None:
     """The fitted cameras against the recording's true ones."""
     truth = {}
     for folder in traversals():
-        start = json.loads((folder / "gps_truth.json").read_text())["recorded_at"]
-        truth[datetime.fromisoformat(start).replace(tzinfo=None)] = json.loads(
-            (folder / "calibration.json").read_text()
-        )
+        cal = json.loads((folder / "calibration.json").read_text())
+        truth[started(folder).replace(tzinfo=None)] = cal
     engine = make_engine(f"sqlite:///{DATA / 'service' / 'lanemap.sqlite'}")
     with session_factory(engine)() as s:
         query = select(Segment.recorded_at, Calibration.verdict, Calibration.result).join(
@@ -218,8 +217,7 @@ def main() -> int:
     for placed, put in placements:
         for name, how in (("as stored", lambda t: t), ("tracked here", tracked)):
             ts = [how(put(t)) for t in trav if t.path is not None]
-            std, corr = scatter(ts, truth)
-            dist = nearest_distance(ts, truth)
+            std, corr, dist = scatter(ts, truth)
             print(f"| {placed} | {name} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
     again = {}
     if args.redetect:
@@ -227,8 +225,7 @@ def main() -> int:
         again = {"true camera and poses, as detected": raw,
                  "true camera and poses, tracked": [tracked(t) for t in raw]}  # fmt: skip
         for name, ts in again.items():
-            std, corr = scatter(ts, truth)
-            dist = nearest_distance(ts, truth)
+            std, corr, dist = scatter(ts, truth)
             placed, _, lanes = name.partition(", ")
             print(f"| {placed} | {lanes} | {std:.2f} m | {corr:.2f} | {dist:.2f} m |")
     lines = {t.segment_id: traversal_lines(t, cfg) for t in trav}

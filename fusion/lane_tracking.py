@@ -20,10 +20,8 @@ import numpy as np
 
 from fusion.traversal_lines import path_frame
 from fusion.types import FrameLane
+from geometry.openlane import KERB_CATEGORIES
 from geometry.polyline import arc_length
-
-#: OpenLane's kerb categories: a kerb never continues a painted line's track, nor the reverse.
-KERBS = (20, 21)
 
 
 @dataclass(frozen=True)
@@ -65,10 +63,6 @@ class _Track:
     kerb: bool
 
 
-def _same_kind(a: int, b: bool) -> bool:
-    return (a in KERBS) == b
-
-
 def _gap(latest: list[np.ndarray], sd: np.ndarray) -> float:
     """Median lateral gap between a detection's ``(s, d)`` and a track's latest detections
     over the stations both cover (each station against the mean of those covering it); inf
@@ -94,14 +88,14 @@ def associate(lanes: Sequence[FrameLane], sd: list[np.ndarray], cfg: TrackingCon
     by_frame: dict[int, list[int]] = {}
     for i, ln in enumerate(lanes):
         by_frame.setdefault(ranks[ln.frame_index], []).append(i)
-    active: list[_Track] = []  # tracks that may still continue
+    live: list[_Track] = []  # the tracks that may still continue
     for rank in sorted(by_frame):
-        live = active = [t for t in active if rank - t.last_rank <= cfg.max_miss]
+        live = [t for t in live if rank - t.last_rank <= cfg.max_miss]
         pairs = sorted(
             (_gap([sd[m] for m in t.members[-cfg.link_members :]], sd[i]), i, k)
             for i in by_frame[rank]
             for k, t in enumerate(live)
-            if _same_kind(lanes[i].category, t.kerb)
+            if (lanes[i].category in KERB_CATEGORIES) == t.kerb  # a kerb continues a kerb only
         )
         used_i, used_t = set(), set()
         for gap, i, k in pairs:
@@ -111,8 +105,8 @@ def associate(lanes: Sequence[FrameLane], sd: list[np.ndarray], cfg: TrackingCon
                 used_i.add(i), used_t.add(k)
         for i in by_frame[rank]:
             if i not in used_i:
-                tracks.append(_Track([i], rank, lanes[i].category in KERBS))
-                active.append(tracks[-1])
+                tracks.append(_Track([i], rank, lanes[i].category in KERB_CATEGORIES))
+                live.append(tracks[-1])
     return [t.members for t in tracks]
 
 

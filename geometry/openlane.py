@@ -75,5 +75,10 @@ CATEGORY_NAMES = {
 }  # fmt: skip
 
 
+#: The kerbs (road edges): no paint, so no paint is looked for on them, and a kerb is never the
+#: same line as a painted one.
+KERB_CATEGORIES = (20, 21)
+
+
 def category_name(category: int) -> str:
     return CATEGORY_NAMES.get(int(category), f"category {category}")

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from geometry.camera import project_with, projection_image_from_ego
+from geometry.openlane import KERB_CATEGORIES
 from geometry.transforms import se3_inverse
 from model.lane_decode import DetectedLane
 
@@ -32,7 +33,6 @@ MIN_CONTRAST = 6
 MIN_SUPPORT = 5
 MAX_SPREAD_M = 0.2
 MAX_SHIFT_M = 0.8
-KERBS = (20, 21)
 
 
 def _ridges(sums: np.ndarray, u0: np.ndarray, reach: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -80,7 +80,7 @@ def refine_lane(
     """``lane`` moved onto the paint of the full frame the camera ``K`` sees (given by the
     running sums along its rows, ``(H, W + 1)``), or as it was where the paint does not
     agree."""
-    if lane.category in KERBS or len(lane.points) < 2:
+    if lane.category in KERB_CATEGORIES or len(lane.points) < 2:
         return lane
     pts = lane.points
     y = np.arange(max(pts[0, 1], 3.0), min(pts[-1, 1], MAX_RANGE_M), STEP_M)

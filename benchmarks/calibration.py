@@ -15,6 +15,7 @@ from the training set's, then calibrates each with the depth/pose checkpoint and
 
     python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
     python benchmarks/calibration.py --checkpoint RUN.pt --depth-only
+    python benchmarks/calibration.py --sweep [--json]   # the 40-segment held-out sweep
 """
 
 from __future__ import annotations
@@ -28,9 +29,11 @@ from pathlib import Path
 # Run as a script, this file's folder comes first on the path and its own name would hide the
 # ``calibration`` package.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for ``benchmarks.calibration_sweep``
 
 import numpy as np
 
+from benchmarks.calibration_sweep import print_sweep, sweep_rows
 from calibration.focal_fit import FocalObservations, fit_focal
 from geometry.frame_pairs import pair_offset
 from geometry.gps_files import read_track
@@ -109,9 +112,14 @@ def main() -> None:
     parser.add_argument(
         "--depth-only", action="store_true", help="only the depth errors (e.g. of a run's epochs)"
     )
+    parser.add_argument("--sweep", action="store_true", help="the held-out sweep's table")
     args = parser.parse_args()
 
     estimator = NetworkCameraEstimator(args.checkpoint)
+    if args.sweep:
+        rows = sweep_rows(estimator, Path(args.data))
+        print(json.dumps(rows)) if args.json else print_sweep(rows)
+        return
     if args.depth_only:
         folders = ensure_segments(Path(args.data), args.segments, args.frames)
         for median in (False, True):

@@ -11,22 +11,25 @@ import numpy as np
 
 @dataclass(frozen=True)
 class CalibrationDiagnostics:
+    # The pairs of the focal fit (0.1-1.5 s apart where the track has courses):
     rz: np.ndarray  # per pair, rad: the GPS turn where known, else the pose net's yaw
-    net_rz: np.ndarray  # per pair, rad: the pose net's yaw
-    f_hat: np.ndarray  # per pair, px: what the fit used (from the turn; the head's if no course)
-    f_head: np.ndarray  # per pair, px: the pose net's intrinsics head
+    f_hat: np.ndarray  # per pair, px: from the turn (the head's if no course)
     used: np.ndarray  # per pair, bool: counted in the focal fit
+    span_s: np.ndarray  # per pair, s between its frames
+    # The pose net's 0.1 s pairs, every frame with the one 0.1 s later:
+    head_rz: np.ndarray  # per pair, rad: the GPS turn where known, else the pose net's yaw
+    net_rz: np.ndarray  # per pair, rad: the pose net's yaw
+    f_head: np.ndarray  # per pair, px: the pose net's intrinsics head
     gps_scale: float | None  # GPS distance / predicted translation (1 = metric already)
     head_principal_point: tuple[float, float]  # px, the intrinsics head's median
     road_from_flow: bool  # the road plane came from the road's flow (else from the depth net)
-    span_s: float  # s between the frames of each pair
 
     def pairs_json(self, fit_width: int) -> dict:
         """What the calibration picture needs of a fit, stored in the calibration's JSON as
         ``pairs`` (at the size the fit ran at)."""
         return {
             "fit_width": fit_width,
-            "span_s": self.span_s,
+            "span_s": [_number(t, 4) for t in np.asarray(self.span_s, float).tolist()],
             "rz": [_number(r, 6) for r in self.rz.tolist()],
             "f_hat": [_number(f, 2) for f in self.f_hat.tolist()],
             "used": [bool(u) for u in self.used.tolist()],

@@ -6,12 +6,14 @@ over the frame pairs whose yaw |r_i| is at least ``r_z_min``. The band ``2 f^2 /
 Gordon et al.'s bound: under a yaw of r radians, a focal length off by less than it moves no
 pixel by more than one, so a per-pair estimate f_i inside the band carries no information.
 
-Frame rate. The paper's r_z is the yaw between consecutive frames at OpenLane's 10 Hz. Uploads
-come at 10-60 fps, so pairs here span about the same time: frame t with frame t + k,
-k = max(1, round(fps * 0.1 s)) (``geometry.frame_pairs``), and the threshold is a yaw *rate*: a pair
-spanning ``span_s`` seconds is used when ``|r| >= r_z_min * span_s / 0.1 s``. The band keeps the
-pair's own r, as Gordon's bound is about the rotation the network actually saw. The same turn
-then selects the same stretch of road and gives the same bands at any frame rate.
+Frame rate and baseline. The paper's r_z is the yaw between consecutive frames at OpenLane's
+10 Hz. Uploads come at 10-60 fps, so the shortest pairs here span about the same time: frame t
+with frame t + k, k = max(1, round(fps * 0.1 s)) (``geometry.frame_pairs``), and the threshold
+is a yaw *rate*: such a pair spanning ``span_s`` seconds is used when
+``|r| >= r_z_min * span_s / 0.1 s``. Longer pairs (up to 1.5 s, ``BASELINE_LINKS``) let a long
+gentle curve count; their threshold grows as the square root of the span (``turn_threshold``).
+The band keeps the pair's own r, as Gordon's bound is about the rotation actually seen. The
+same turn then selects the same stretch of road and gives the same bands at any frame rate.
 
 Exact global minimum. Each term is zero where ``|f - f_i| <= c_i f^2`` (c_i = 2 / (W^2 |r_i|))
 and elsewhere equals ``f - f_i - c_i f^2`` or ``f_i - f - c_i f^2``: a concave quadratic in f. Its
@@ -58,14 +60,25 @@ class FocalObservations:
     rz: np.ndarray
     width: int
     span_s: np.ndarray | float = REFERENCE_SPAN_S
+    #: (N,) s, each pair's first frame, for the uncertainty's time blocks; None: unknown (each
+    #: pair is then taken as independent of the others)
+    start_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if np.shape(self.f_hat) != np.shape(self.rz):
             raise ValueError("f_hat and rz must have the same length")
+        if self.start_s is not None and np.shape(self.start_s) != np.shape(self.rz):
+            raise ValueError("start_s must have one time per pair")
 
     @property
     def spans(self) -> np.ndarray:
         return np.broadcast_to(np.asarray(self.span_s, dtype=float), np.shape(self.rz))
+
+    @property
+    def starts(self) -> np.ndarray:
+        if self.start_s is None:  # far apart: every pair a block of its own
+            return 1e3 * np.arange(np.size(self.rz), dtype=float)
+        return np.asarray(self.start_s, dtype=float)
 
 
 def pool(observations: list[FocalObservations]) -> FocalObservations:
@@ -73,11 +86,16 @@ def pool(observations: list[FocalObservations]) -> FocalObservations:
     widths = {o.width for o in observations}
     if len(widths) != 1:
         raise ValueError(f"observations of one camera must share an image width, got {widths}")
+    starts, offset = [], 0.0
+    for o in observations:  # each segment from the next whole hour after the previous one's
+        starts.append(o.starts - o.starts.min(initial=0.0) + offset)
+        offset = 3600.0 * (np.floor(starts[-1].max(initial=offset) / 3600.0) + 1.0)
     return FocalObservations(
         np.concatenate([np.asarray(o.f_hat, float) for o in observations]),
         np.concatenate([np.asarray(o.rz, float) for o in observations]),
         widths.pop(),
         np.concatenate([o.spans for o in observations]),
+        np.concatenate(starts),
     )
 
 
@@ -101,8 +119,12 @@ def band_coefficient(rz: np.ndarray, width: int) -> np.ndarray:
 
 def turn_threshold(rz_min: float, span_s: np.ndarray | float) -> np.ndarray:
     """The |r_z| a pair spanning ``span_s`` seconds must reach to be used: ``r_z_min`` per
-    0.1 s (so that every frame rate selects the same stretch of road)."""
-    return np.maximum(rz_min * np.asarray(span_s, dtype=float) / REFERENCE_SPAN_S, 1e-9)
+    0.1 s for pairs up to 0.1 s (so that every frame rate selects the same stretch of road);
+    a longer pair, whose image turn is chained from 0.1 s links, needs ``r_z_min`` times the
+    square root of its number of links: the chained turn's error grows as that root, so the
+    pair's turn stands as far above its own error as a 0.1 s pair's at ``r_z_min``."""
+    ratio = np.asarray(span_s, dtype=float) / REFERENCE_SPAN_S
+    return np.maximum(rz_min * np.where(ratio > 1.0, np.sqrt(np.maximum(ratio, 1.0)), ratio), 1e-9)
 
 
 def objective(f: np.ndarray, f_hat: np.ndarray, rz: np.ndarray, width: int) -> np.ndarray:

@@ -25,6 +25,7 @@ INLIER_PX = 1.0
 MIN_INLIERS = 10
 ROAD_BELOW = 0.12  # road points lie this fraction of the height below the focus of expansion
 ROAD_BAND = (0.15, 0.85)  # and within this span of the width
+MAX_TILT = np.radians(20.0)  # a road plane pitched or rolled further is another plane
 
 
 def road_tracks(target_px, foe_px, width: int, height: int) -> np.ndarray:
@@ -102,6 +103,8 @@ def road_plane(
         residual, [0.0, 0.0, 1.5], loss="soft_l1", f_scale=0.5, x_scale=[0.01, 0.01, 0.1]
     )
     pitch, roll, height = fit.x
-    if not 0.2 < height < 10.0:
+    # Not the road: a wall, a car's back or the kerb's face (real footage has few road
+    # corners, and the dominant homography can be another plane's).
+    if not 0.2 < height < 10.0 or max(abs(pitch), abs(roll)) > MAX_TILT:
         return None
     return GroundPlane(_normal(pitch, roll), float(height), float(keep.mean()))

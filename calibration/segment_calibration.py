@@ -10,10 +10,19 @@ from enum import StrEnum
 import numpy as np
 
 from calibration.focal_fit import FocalFit, FocalObservations, fit_focal
+from calibration.focal_uncertainty import bootstrap_focal, bootstrap_median, pair_blocks
 from calibration.mounting import GroundPlane, RobustValue, robust_value, yaw_from_travel
 
-MIN_FRAMES = 10  # pairs above the threshold needed for a confident focal length
 MAX_RESIDUAL = 0.05  # mean excess over the bands, as a fraction of f, for a confident fit
+# What a calibrated camera must show (90 % block-bootstrap intervals, calibration.focal_uncertainty):
+MIN_BLOCKS = 2  # time blocks with used pairs: one short corner is one look, however many pairs
+FOCAL_HALF_WIDTH = 0.03  # of the focal length
+HEIGHT_HALF_WIDTH_M = 0.1
+PITCH_HALF_WIDTH_DEG = 0.5
+ROLL_HALF_WIDTH_DEG = 1.0
+# A mount no car has is never calibrated, however tight its interval.
+PLAUSIBLE_HEIGHT_M = (0.8, 3.5)
+PLAUSIBLE_ROLL_DEG = 15.0
 
 
 class Verdict(StrEnum):
@@ -36,11 +45,17 @@ class SegmentCalibration:
     frames_total: int
     max_abs_rz: float
     residual: float | None  # mean excess (px) of the used pairs over their bands
-    focal_interval: tuple[float, float] | None
+    focal_interval: tuple[float, float] | None  # 90 % interval (px)
     camera_height_m: RobustValue
     pitch_deg: RobustValue
     roll_deg: RobustValue
     yaw_deg: RobustValue
+    focal_blocks: int = 0  # time blocks whose pairs the fit used
+    #: 90 % intervals of the mount, (nan, nan) where unknown
+    height_interval_m: tuple[float, float] = (float("nan"), float("nan"))
+    pitch_interval_deg: tuple[float, float] = (float("nan"), float("nan"))
+    roll_interval_deg: tuple[float, float] = (float("nan"), float("nan"))
+    reasons: tuple[str, ...] = ()  # why the verdict is not ``calibrated``
 
     @property
     def K(self) -> np.ndarray | None:
@@ -80,7 +95,12 @@ class SegmentCalibration:
             "max_abs_rz": self.max_abs_rz,
             "residual": self.residual,
             "focal_interval": None if self.focal_interval is None else list(self.focal_interval),
+            "focal_blocks": self.focal_blocks,
+            "reasons": list(self.reasons),
         }
+        for name in ("height_interval_m", "pitch_interval_deg", "roll_interval_deg"):
+            lo, hi = getattr(self, name)
+            out[name] = None if not np.isfinite([lo, hi]).all() else [lo, hi]
         for name in ("camera_height_m", "pitch_deg", "roll_deg", "yaw_deg"):
             rv: RobustValue = getattr(self, name)
             out[name] = rv.value
@@ -96,21 +116,34 @@ def calibrate_segment(
     straight_travel_cam: np.ndarray,
     rz_min: float = 0.03,
     fit: FocalFit | None = None,
+    plane_times_s: np.ndarray | None = None,
 ) -> SegmentCalibration:
     """Combine per-frame network outputs into one camera.
 
     ``principal_points`` (N, 2) px per frame; ``planes`` the road plane fitted to each frame's
-    metric depth; ``straight_travel_cam`` (M, 3) camera-frame translations of pairs driven
-    straight (for the yaw offset). ``fit``: the focal fit of ``focal``, if the caller already
-    made it.
+    metric depth, or to each straight pair's road flow, at ``plane_times_s`` (for the
+    intervals' time blocks; None: each plane independent); ``straight_travel_cam`` (M, 3)
+    camera-frame translations of pairs driven straight (for the yaw offset). ``fit``: the
+    focal fit of ``focal``, if the caller already made it.
     """
     fit = fit if fit is not None else fit_focal(focal, rz_min=rz_min)
     pp = np.asarray(principal_points, dtype=float).reshape(-1, 2)
     cx, cy = (float(np.median(pp[:, i])) for i in range(2))
-    good = [p for p in planes if p is not None]
+    times = 1e3 * np.arange(len(planes)) if plane_times_s is None else np.asarray(plane_times_s)
+    kept = [(p, t) for p, t in zip(planes, times) if p is not None]
+    good = [p for p, _ in kept]
+    blocks = pair_blocks(np.array([t for _, t in kept]))
     heights = robust_value([p.height for p in good])
     pitch = robust_value([np.degrees(p.pitch) for p in good])
     roll = robust_value([np.degrees(p.roll) for p in good])
+    mount = {
+        name: bootstrap_median(np.asarray(v, dtype=float), blocks)[0]
+        for name, v in (
+            ("height", [p.height for p in good]),
+            ("pitch", [np.degrees(p.pitch) for p in good]),
+            ("roll", [np.degrees(p.roll) for p in good]),
+        )
+    }
     yaws = (
         [
             yaw_from_travel(d, np.radians(pitch.value), np.radians(roll.value))
@@ -121,12 +154,17 @@ def calibrate_segment(
         else []
     )
     yaw = robust_value(np.degrees(yaws))
+    spread = bootstrap_focal(focal, fit)
+    height_iv = (float("nan"), float("nan"))  # the road's flow gives focal x height only
+    if spread is not None:  # the focal length's error carries over
+        lo, hi = mount["height"]
+        height_iv = (lo * fit.focal / spread.hi, hi * fit.focal / spread.lo)
+    residual = None if fit.focal is None else fit.minimum / fit.frames_used
+    reasons = _doubts(fit, spread, residual, heights.value, roll.value, height_iv, mount)
     if fit.focal is None:
-        verdict, residual = Verdict.INSUFFICIENT_ROTATION, None
+        verdict = Verdict.INSUFFICIENT_ROTATION
     else:
-        residual = fit.minimum / fit.frames_used
-        confident = fit.frames_used >= MIN_FRAMES and residual <= MAX_RESIDUAL * fit.focal
-        verdict = Verdict.CALIBRATED if confident else Verdict.LOW_CONFIDENCE
+        verdict = Verdict.LOW_CONFIDENCE if reasons else Verdict.CALIBRATED
     return SegmentCalibration(
         verdict=verdict,
         width=focal.width,
@@ -140,9 +178,41 @@ def calibrate_segment(
         frames_total=fit.frames_total,
         max_abs_rz=fit.max_abs_rz,
         residual=residual,
-        focal_interval=fit.interval,
+        focal_interval=None if spread is None else (spread.lo, spread.hi),
         camera_height_m=heights,
         pitch_deg=pitch,
         roll_deg=roll,
         yaw_deg=yaw,
+        focal_blocks=0 if spread is None else spread.blocks,
+        height_interval_m=height_iv,
+        pitch_interval_deg=mount["pitch"],
+        roll_interval_deg=mount["roll"],
+        reasons=tuple(reasons),
     )
+
+
+def _doubts(fit, spread, residual, height_m, roll_deg, height_iv, mount) -> list[str]:
+    """Every reason not to call the camera calibrated (none: it is)."""
+    if fit.focal is None:
+        return ["no pair turned enough for a focal length"]
+    out = []
+    if spread.blocks < MIN_BLOCKS:
+        out.append(f"the turns came from {spread.blocks} stretch(es) of road, {MIN_BLOCKS} needed")
+    if spread.relative_half_width(fit.focal) > FOCAL_HALF_WIDTH:
+        out.append(f"focal length interval +-{100 * spread.relative_half_width(fit.focal):.1f} %")
+    if residual > MAX_RESIDUAL * fit.focal:
+        out.append("the pairs disagree beyond their bands")
+    lo, hi = PLAUSIBLE_HEIGHT_M
+    if not lo <= height_m <= hi:
+        out.append(f"camera height {height_m:.2f} m is outside {lo}-{hi} m")
+    if not abs(roll_deg) <= PLAUSIBLE_ROLL_DEG:
+        out.append(f"roll {roll_deg:.1f} deg is beyond {PLAUSIBLE_ROLL_DEG} deg")
+    for name, iv, limit, unit in (
+        ("camera height", height_iv, HEIGHT_HALF_WIDTH_M, "m"),
+        ("pitch", mount["pitch"], PITCH_HALF_WIDTH_DEG, "deg"),
+        ("roll", mount["roll"], ROLL_HALF_WIDTH_DEG, "deg"),
+    ):
+        half = 0.5 * (iv[1] - iv[0])
+        if not half <= limit:  # nan (no road plane) fails too
+            out.append(f"{name} interval +-{half:.2f} {unit}")
+    return out

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from geometry.camera import PinholeCamera
-from geometry.gps_track import GpsTrack
+from geometry.gps_track import COURSE_WINDOW_S, GpsTrack
 from geometry.transforms import so3_exp
 
 GRID_WIDTHS = (0.3, 2.0)  # the focal lengths tried, as image widths, evenly in log f
@@ -139,7 +139,23 @@ def focal_from_turns(
         ]
         heading = np.concatenate([[0.0], np.cumsum(yaws)])
         image_turn[:, j] = gps.turned_from(chain_t, heading, pair_t0, pair_t1)
-    return TurnFocal(_matching_focal(grid, image_turn, pair_turn), foe)
+    f_hat = _matching_focal(grid, image_turn, pair_turn)
+    f_hat[~tracked_throughout(chain_t, enough, pair_t0, pair_t1)] = np.nan
+    return TurnFocal(f_hat, foe)
+
+
+def tracked_throughout(
+    chain_t: np.ndarray, enough: np.ndarray, t0: np.ndarray, t1: np.ndarray
+) -> np.ndarray:
+    """Mask of the pairs whose image turn is measured, not borrowed: every chain link that
+    the course's smoothing window reaches from ``t0`` to ``t1`` had ``MIN_TRACKS`` features
+    (a link without them was given the GPS turn, which would compare the GPS with itself)."""
+    bad = np.nonzero(~np.asarray(enough, bool))[0]
+    half = 0.5 * COURSE_WINDOW_S
+    ok = np.ones(len(t0), bool)
+    for i in bad:  # link i spans chain_t[i] .. chain_t[i + 1]
+        ok &= ~((chain_t[i] < np.asarray(t1) + half) & (chain_t[i + 1] > np.asarray(t0) - half))
+    return ok
 
 
 def _matching_focal(grid: np.ndarray, image_turn: np.ndarray, gps_turn: np.ndarray) -> np.ndarray:

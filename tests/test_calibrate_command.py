@@ -8,6 +8,7 @@ import math
 import cv2
 import pytest
 
+from geometry.frame_pairs import BASELINE_LINKS
 from mapping_service.cli.main import main
 from model.depth_trainer import train
 from tests.conftest import CALIBRATION_JSON_KEYS
@@ -43,7 +44,8 @@ def test_calibrate_prints_the_camera_as_json_and_draws_the_plot(
     for key in CALIBRATION_JSON_KEYS:
         assert key in out
     assert (out["width"], out["height"]) == (480, 320)
-    assert out["frames_total"] == 23  # 24 frames at 10 fps: pairs (i, i + 1)
+    # 24 frames at 10 fps: a chain of 23 links, pairs (i, i + m) for each baseline of m links
+    assert out["frames_total"] == sum(24 - m for m in BASELINE_LINKS) == 122
     assert out["verdict"] in ("calibrated", "low_confidence", "insufficient_rotation")
     assert out["gps_scale"] > 0
     image = cv2.imread(str(plot))
@@ -65,5 +67,5 @@ def test_without_gps_the_networks_alone_calibrate(simulated, checkpoint, capsys)
     assert code == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["gps_scale"] is None
-    assert out["frames_total"] == 23
+    assert out["frames_total"] == 23  # without courses: the pose net's pairs (i, i + 1)
     assert math.isfinite(out["camera_height_m"]) and out["camera_height_m"] > 0

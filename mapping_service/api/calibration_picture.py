@@ -28,7 +28,9 @@ def picture(segment_id: str, result: dict) -> CalibrationPicture:
         for r, f, u in zip(pairs["rz"], pairs["f_hat"], pairs["used"])
         if r is not None
     ]
-    threshold = float(turn_threshold(result["rz_min"], pairs.get("span_s", REFERENCE_SPAN_S)))
+    # The threshold of the shortest pairs (longer ones need more: ``turn_threshold``).
+    spans = np.atleast_1d(pairs.get("span_s", REFERENCE_SPAN_S)).astype(float)
+    threshold = float(turn_threshold(result["rz_min"], spans.min(initial=REFERENCE_SPAN_S)))
     fx = result.get("fx")
     span = max([abs(p.rz) for p in points if p.f_hat is not None] + [2 * threshold]) * 1.1
     band = []

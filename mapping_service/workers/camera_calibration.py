@@ -18,7 +18,7 @@ from calibration.road_flow import road_plane, road_tracks
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
 from calibration.turn_focal import STRAIGHT_RZ, focal_from_turns
 from geometry.camera import PinholeCamera
-from geometry.frame_pairs import pair_offset
+from geometry.frame_pairs import baseline_pairs, pair_offset
 from geometry.gps_track import GpsTrack
 from model.inference import CameraEstimator, track_features
 
@@ -46,19 +46,20 @@ def flow_planes(
     track: GpsTrack,
     camera: PinholeCamera,
     foe_px: np.ndarray,
-) -> list[GroundPlane | None]:
+) -> tuple[list[GroundPlane | None], np.ndarray]:
     """The road plane of each chain pair driven straight (``calibration.road_flow``), the
-    camera having moved the GPS distance towards the focus of expansion."""
+    camera having moved the GPS distance towards the focus of expansion, and the pairs' times."""
     turn = track.turned(chain_t[:-1], chain_t[1:])
     driven = track.travelled(chain_t[:-1], chain_t[1:])
     ahead = camera.backproject(foe_px[None], np.ones(1))[0]
     ahead /= np.linalg.norm(ahead)
-    planes = []
+    planes, times = [], []
     for i, (a, b) in enumerate(tracks):
         if abs(turn[i]) < STRAIGHT_RZ and driven[i] > MIN_BASELINE_M:
             road = road_tracks(a, foe_px, camera.width, camera.height)
             planes.append(road_plane(a[road], b[road], camera, driven[i] * ahead, seed=i))
-    return planes
+            times.append(chain_t[i])
+    return planes, np.array(times)
 
 
 def calibrate_frames(
@@ -98,12 +99,18 @@ def calibrate_frames(
     # from the truth than the centre is (benchmarks/calibration.py), and the pitch and the
     # road plane inherit its error (a 9 px error in c_y is 1.2 degrees of pitch at f = 430).
     principal_point = (w / 2, h / 2)
-    f_hat, foe, tracks, chain = f_head, None, [], np.arange(0, n, k)
+    foe, tracks, chain = None, [], np.arange(0, n, k)
+    # Without courses: the head's focal length on every 0.1 s pair, the pose net's yaw.
+    obs = FocalObservations(f_head, rz, w, span_s=k / fps, start_s=t0)
     if np.isfinite(gps_turn).any():
-        # Pairs end to end, so that their turns add up to a heading.
+        # Pairs end to end, so that their turns add up to a heading; the focal pairs span
+        # 1 to 15 links of it (0.1-1.5 s), each with its own GPS turn.
         tracks = [track_features(frames[a], frames[b]) for a, b in itertools.pairwise(chain)]
-        turns = focal_from_turns(tracks, chain / fps, t0, t1, track, w, h, principal_point)
-        f_hat, foe = turns.f_hat, turns.foe_px
+        first, last = baseline_pairs(len(chain) - 1)
+        p0, p1 = chain[first] / fps, chain[last] / fps
+        turns = focal_from_turns(tracks, chain / fps, p0, p1, track, w, h, principal_point)
+        obs = FocalObservations(turns.f_hat, track.turned(p0, p1), w, span_s=p1 - p0, start_s=p0)
+        foe = turns.foe_px
     translations = np.array([m.T_source_from_target[:3, 3] for m in motions])
     travel = np.array(
         [-m.T_source_from_target[:3, :3].T @ m.T_source_from_target[:3, 3] for m in motions]
@@ -114,20 +121,23 @@ def calibrate_frames(
         pred = np.linalg.norm(translations, axis=1)
         ok = np.isfinite(gps) & (pred > 1e-3) & (gps > 0.2)
         scale = float(np.median(gps[ok] / pred[ok])) if ok.any() else None
-    obs = FocalObservations(f_hat, rz, w, span_s=k / fps)
     # Back-project the road with the fitted focal length (the per-pair median if none).
     fit = fit_focal(obs, rz_min=rz_min)
-    f_road = fit.focal or float(np.nanmedian(np.where(np.isfinite(f_hat), f_hat, f_head)))
+    measured = obs.f_hat[np.isfinite(obs.f_hat)]
+    f_road = fit.focal or float(np.median(measured if len(measured) else f_head))
     camera = PinholeCamera(f_road, f_road, *principal_point, w, h)
     # The road plane from the road's flow where the GPS gives the distance driven, else (or
     # if too few straight pairs show it) from the depth network's metres.
-    planes = flow_planes(tracks, chain / fps, track, camera, foe) if foe is not None else []
+    planes, plane_t = [], np.zeros(0)
+    if foe is not None:
+        planes, plane_t = flow_planes(tracks, chain / fps, track, camera, foe)
     from_flow = sum(p is not None for p in planes) >= MIN_FLOW_PLANES
     if not from_flow:
-        planes = []
-        for i in np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int):
+        planes, depth_frames = [], np.linspace(0, n - 1, min(DEPTH_FRAMES, n)).astype(int)
+        for i in depth_frames:
             depth = estimator.depth(frames[i]) * (scale or 1.0)
             planes.append(fit_ground_plane(road_points(depth, camera), seed=int(i)))
+        plane_t = depth_frames / fps
     # The direction of travel for the yaw offset: the focus of expansion of straight pairs'
     # features where there is one, else the pose net's straight translations.
     if foe is not None:
@@ -135,8 +145,8 @@ def calibrate_frames(
     else:
         straight = travel[np.abs(rz) < STRAIGHT_RZ]
     centre = np.array([principal_point])
-    cal = calibrate_segment(obs, h, centre, planes, straight, rz_min=rz_min, fit=fit)
+    cal = calibrate_segment(obs, h, centre, planes, straight, rz_min, fit, plane_t)
     diag = CalibrationDiagnostics(
-        rz, net_rz, f_hat, f_head, fit.used, scale, head_pp, from_flow, span_s=k / fps
+        obs.rz, obs.f_hat, fit.used, obs.spans, rz, net_rz, f_head, scale, head_pp, from_flow
     )
     return cal, diag

@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -102,3 +103,53 @@ def test_a_fit_on_a_resized_copy_scales_back_to_the_video():
     assert big.focal_interval == (1560.0, 1640.0) and big.residual == 8.0
     assert big.camera_height_m == small.camera_height_m and big.pitch_deg == small.pitch_deg
     assert small.at_size(960, 540) == small
+
+
+def _corner_drive(rng, f, start_s):
+    """Turning pairs (0.2-0.4 rad, long baselines) starting at ``start_s``, each off by
+    at most a third of its band."""
+    rz = rng.uniform(0.2, 0.4, len(start_s)) * rng.choice([-1, 1], len(start_s))
+    band = 2 * f**2 / (W**2 * np.abs(rz))
+    return FocalObservations(f + band * rng.uniform(-0.3, 0.3, len(rz)), rz, W, 1.0, start_s)
+
+
+def _mounted(obs, planes, times=None):
+    return calibrate_segment(obs, H, np.array([[240.0, 160.0]]), planes, np.zeros((0, 3)), 0.03,
+                             plane_times_s=times)  # fmt: skip
+
+
+def test_one_stretch_of_road_is_not_enough_to_be_calibrated():
+    """Sixty pairs, all from one corner 2 s long: one look at the camera, however many pairs;
+    the same pairs spread over a 40 s drive are calibrated."""
+    rng = np.random.default_rng(5)
+    planes = _planes(rng, 12, 1.45, 0.03, 0.0)
+    times = np.linspace(0, 40, 12)
+    one = _mounted(_corner_drive(rng, 400.0, rng.uniform(10.0, 12.0, 60)), planes, times)
+    many = _mounted(_corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60)), planes, times)
+    assert one.verdict is Verdict.LOW_CONFIDENCE and one.focal_blocks == 1
+    assert any("stretch" in r for r in one.reasons)
+    assert many.verdict is Verdict.CALIBRATED and many.focal_blocks >= 10, many.reasons
+    lo, hi = many.focal_interval
+    assert lo <= many.fx <= hi and (hi - lo) / many.fx < 0.06
+
+
+@pytest.mark.parametrize(("height", "roll_deg"), [(4.2, 0.0), (0.6, 0.0), (1.4, 18.0)])
+def test_a_mount_no_car_has_is_never_calibrated(height, roll_deg):
+    rng = np.random.default_rng(6)
+    planes = _planes(rng, 12, height, 0.03, np.radians(roll_deg))
+    cal = _mounted(_corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60)), planes, np.arange(12.0) * 4)
+    assert cal.fx == pytest.approx(400.0, rel=0.02)
+    assert cal.verdict is Verdict.LOW_CONFIDENCE
+    assert any("outside" in r or "beyond" in r for r in cal.reasons), cal.reasons
+
+
+def test_mount_intervals_from_one_stretch_are_as_wide_as_its_spread():
+    """Twelve road planes seen within 3 s: the bootstrap cannot tell their spread from the
+    camera's, so the interval is that of one value (+-1.645 spreads), and not calibrated."""
+    rng = np.random.default_rng(7)
+    planes = _planes(rng, 12, 1.45, 0.03, 0.0)
+    noisy = [dataclasses.replace(p, height=p.height + rng.normal(0, 0.2)) for p in planes]
+    cal = _mounted(_corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60)), noisy, np.linspace(0, 2.5, 12))
+    lo, hi = cal.height_interval_m
+    assert hi - lo >= 2 * 1.645 * cal.camera_height_m.spread * 0.99
+    assert cal.verdict is Verdict.LOW_CONFIDENCE and any("height" in r for r in cal.reasons)

@@ -59,33 +59,52 @@ def silent(row: dict) -> bool:
     )
 
 
+def _median(values) -> str:
+    return f"{np.median(values):.3f}" if len(values) else "-"
+
+
 def print_sweep(rows: list[dict]) -> None:
     given = [r for r in rows if r["focal_error"] is not None]
     calibrated = [r for r in rows if r["verdict"] == "calibrated"]
     errors = 100 * np.abs([r["focal_error"] for r in given]) if given else np.array([np.nan])
-    print(f"Held-out sweep: {len(rows)} segments of 20 s (seeds 1100-1107, 4 presets, half distorted)")
-    print("| measure | value |")
-    print("|---|---|")
-    print(f"| segments given a focal length | {len(given)} of {len(rows)} ({100 * len(given) / len(rows):.0f} %) |")
-    print(f"| verdict calibrated / low_confidence / none | {len(calibrated)} / {len(given) - len(calibrated)} / {len(rows) - len(given)} |")
-    print(f"| focal error, median / p90 (all given one) | {np.median(errors):.1f} % / {np.percentile(errors, 90):.1f} % |")
-    held = [r["focal_in_interval"] for r in given]
-    print(f"| true focal inside the stated 90 % interval | {sum(held)} of {len(held)} |")
-    print(f"| silent failures (calibrated, focal > 10 % or height > 0.3 m off) | {sum(silent(r) for r in rows)} |")
+    n = len(rows)
+    table = [
+        ("segments given a focal length", f"{len(given)} of {n} ({100 * len(given) / n:.0f} %)"),
+        (
+            "verdict calibrated / low_confidence / none",
+            f"{len(calibrated)} / {len(given) - len(calibrated)} / {n - len(given)}",
+        ),
+        (
+            "focal error, median / p90 (all given one)",
+            f"{np.median(errors):.1f} % / {np.percentile(errors, 90):.1f} %",
+        ),
+        (
+            "true focal inside the stated 90 % interval",
+            f"{sum(r['focal_in_interval'] for r in given)} of {len(given)}",
+        ),
+        ("silent failures (calibrated, focal > 10 % or height > 0.3 m off)",
+         str(sum(silent(r) for r in rows))),
+    ]  # fmt: skip
     for key, label, unit in (
         ("height_error", "camera height", "m"),
         ("pitch_error", "pitch", "deg"),
         ("roll_error", "roll", "deg"),
     ):
-        cal = [abs(r[key]) for r in calibrated]
-        given_err = [abs(r[key]) for r in given]
-        med = lambda v: f"{np.median(v):.3f}" if v else "-"  # noqa: E731
-        print(f"| {label} error, median: calibrated / all given a focal | {med(cal)} / {med(given_err)} {unit} |")
-    print("| k1 on distorted cameras | not estimated |")
-    print(f"| seconds per segment, median | {np.median([r['seconds'] for r in rows]):.1f} |")
-    print("\nBy group: given a focal length / calibrated / median |focal error| %")
+        cal, all_given = ([abs(r[key]) for r in rs] for rs in (calibrated, given))
+        table.append(
+            (f"{label} error, median: calibrated / given a focal", f"{_median(cal)} / "
+             f"{_median(all_given)} {unit}")
+        )  # fmt: skip
+    table.append(("k1 on distorted cameras", "not estimated"))
+    table.append(("seconds per segment, median", f"{np.median([r['seconds'] for r in rows]):.1f}"))
+    print(f"Held-out sweep: {n} segments of 20 s (seeds 1100-1107, 4 presets, half distorted)")
+    print("| measure | value |\n|---|---|")
+    for label, value in table:
+        print(f"| {label} | {value} |")
+    print("\nBy group: given a focal length, calibrated, median |focal error| %")
     for name in dict.fromkeys(r["group"] for r in rows):
         g = [r for r in rows if r["group"] == name]
         e = [100 * abs(r["focal_error"]) for r in g if r["focal_error"] is not None]
         n_cal = sum(r["verdict"] == "calibrated" for r in g)
-        print(f"  {name:<32} {len(e)}/{len(g)}  {n_cal}/{len(g)}  {np.median(e) if e else float('nan'):.1f}")
+        med = f"{np.median(e):.1f}" if e else "-"
+        print(f"  {name:<32} {len(e)}/{len(g)}  {n_cal}/{len(g)}  {med}")

@@ -36,9 +36,9 @@ class SweepGroup:
 
 
 GROUPS = tuple(
-    SweepGroup(preset, 1100 + i, distortion=i % 2 == 1, varied=i >= 4, fps=15.0 if i in (2, 7) else 10.0)
-    for i, preset in enumerate(("urban", "rural", "hills", "highway") * 2)
-)  # fmt: skip
+    SweepGroup(p, 1100 + i, distortion=i % 2 == 1, varied=i >= 4, fps=15.0 if i in (2, 7) else 10.0)
+    for i, p in enumerate(("urban", "rural", "hills", "highway") * 2)
+)
 
 
 def sweep_segments(root: Path, per_group: int = PER_GROUP) -> list[tuple[SweepGroup, Path]]:

@@ -14,7 +14,7 @@ from calibration.focal_uncertainty import bootstrap_focal, bootstrap_median, pai
 from calibration.mounting import GroundPlane, RobustValue, robust_value, yaw_from_travel
 
 MAX_RESIDUAL = 0.05  # mean excess over the bands, as a fraction of f, for a confident fit
-# What a calibrated camera must show (90 % block-bootstrap intervals, calibration.focal_uncertainty):
+# What a calibrated camera must show (90 % intervals, calibration.focal_uncertainty):
 MIN_BLOCKS = 2  # time blocks with used pairs: one short corner is one look, however many pairs
 FOCAL_HALF_WIDTH = 0.03  # of the focal length
 HEIGHT_HALF_WIDTH_M = 0.1

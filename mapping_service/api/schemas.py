@@ -76,6 +76,16 @@ class Intrinsics(BaseModel):
     pitch_deg: float | None
     roll_deg: float | None
     yaw_deg: float | None
+    focal_interval: list[float] | None = Field(
+        None, description="90 % interval of fx (px; a block bootstrap over the segment's time)"
+    )
+    height_interval_m: list[float] | None = Field(None, description="90 % interval of the height")
+    pitch_interval_deg: list[float] | None = None
+    roll_interval_deg: list[float] | None = None
+    reasons: list[str] = Field(
+        [], description="why the verdict is not 'calibrated' (a wide interval, an implausible "
+        "mount, too few stretches of road that turned)"
+    )  # fmt: skip
 
 
 class Feature(BaseModel):

@@ -137,7 +137,8 @@ def test_one_stretch_of_road_is_not_enough_to_be_calibrated():
 def test_a_mount_no_car_has_is_never_calibrated(height, roll_deg):
     rng = np.random.default_rng(6)
     planes = _planes(rng, 12, height, 0.03, np.radians(roll_deg))
-    cal = _mounted(_corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60)), planes, np.arange(12.0) * 4)
+    drive = _corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60))
+    cal = _mounted(drive, planes, np.arange(12.0) * 4)
     assert cal.fx == pytest.approx(400.0, rel=0.02)
     assert cal.verdict is Verdict.LOW_CONFIDENCE
     assert any("outside" in r or "beyond" in r for r in cal.reasons), cal.reasons
@@ -149,7 +150,8 @@ def test_mount_intervals_from_one_stretch_are_as_wide_as_its_spread():
     rng = np.random.default_rng(7)
     planes = _planes(rng, 12, 1.45, 0.03, 0.0)
     noisy = [dataclasses.replace(p, height=p.height + rng.normal(0, 0.2)) for p in planes]
-    cal = _mounted(_corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60)), noisy, np.linspace(0, 2.5, 12))
+    drive = _corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60))
+    cal = _mounted(drive, noisy, np.linspace(0, 2.5, 12))
     lo, hi = cal.height_interval_m
     assert hi - lo >= 2 * 1.645 * cal.camera_height_m.spread * 0.99
     assert cal.verdict is Verdict.LOW_CONFIDENCE and any("height" in r for r in cal.reasons)

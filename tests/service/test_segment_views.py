@@ -40,7 +40,10 @@ def test_the_calibration_picture_is_the_fit_in_the_videos_pixels(service, calibr
     pic = get(service, f"/segments/{seg_id}/calibration").json()
     assert pic["fx"] == cam["fx"] and pic["width"] == cam["width"]
     assert pic["frames_used"] == cam["frames_used"] == sum(p["used"] for p in pic["pairs"])
-    assert len(pic["pairs"]) == cam["frames_total"]
+    # Every pair is drawn whose turn is known (the longest pairs at the track's end are not).
+    assert (
+        pic["frames_total"] == cam["frames_total"] >= len(pic["pairs"]) > 0.8 * cam["frames_total"]
+    )
     assert pic["r_z_threshold"] >= pic["r_z_min"] > 0  # per 0.1 s; this video is 10 fps
     assert all(abs(p["rz"]) >= pic["r_z_threshold"] for p in pic["pairs"] if p["used"])
     assert pic["fit_width"] <= pic["width"]
@@ -54,8 +57,9 @@ def test_the_calibration_picture_is_the_fit_in_the_videos_pixels(service, calibr
         assert np.isclose(b["upper"] - cam["fx"], half, atol=0.02)
         assert np.isclose(cam["fx"] - b["lower"], half, atol=0.02)
     # Each used pair's estimate, scaled to the video, is what the stored fit saw.
-    used = [i for i, u in enumerate(stored["used"]) if u]
-    assert np.isclose(pic["pairs"][used[0]]["f_hat"], stored["f_hat"][used[0]] * scale, atol=0.01)
+    drawn = [i for i, r in enumerate(stored["rz"]) if r is not None]
+    k = next(j for j, i in enumerate(drawn) if stored["used"][i])
+    assert np.isclose(pic["pairs"][k]["f_hat"], stored["f_hat"][drawn[k]] * scale, atol=0.01)
     assert get(service, f"/segments/{seg_id}/calibration", service.other_key).status_code == 404
 
 

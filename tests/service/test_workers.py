@@ -11,6 +11,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
+from geometry.frame_pairs import BASELINE_LINKS
 from mapping_service.core.tables import utcnow
 from mapping_service.segments import repository as repo
 from mapping_service.workers.calibration_stage import run_calibration
@@ -49,8 +50,13 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
     assert cam["verdict"] in ("calibrated", "low_confidence") and cam["camera_source"] == "segment"
     assert 0.5 * cam["width"] < cam["fx"] < 2 * cam["width"] and cam["K"][0][0] == cam["fx"]
-    assert cam["frames_used"] > 0 and cam["frames_total"] == 59 and cam["r_z_min"] == 0.03
+    # 60 frames at 10 fps: the focal pairs span 1 to 15 links of the 59-link chain
+    assert cam["frames_total"] == sum(60 - m for m in BASELINE_LINKS)
+    assert cam["frames_used"] > 0 and cam["r_z_min"] == 0.03
     assert 1.0 < cam["camera_height_m"] < 2.5
+    lo, hi = cam["focal_interval"]
+    assert lo <= cam["fx"] <= hi
+    assert (cam["verdict"] == "calibrated") == (cam["reasons"] == [])
 
     assert run_lanes(service.ctx, seg_id) == "detecting"
     assert service.queued("map") == [("map.fuse_area", [seg_id])]

@@ -186,6 +186,9 @@ def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
         K=r["K"], r_z_min=r["rz_min"], frames_used=r["frames_used"],
         frames_total=r["frames_total"], camera_height_m=r.get("camera_height_m"),
         pitch_deg=r.get("pitch_deg"), roll_deg=r.get("roll_deg"), yaw_deg=r.get("yaw_deg"),
+        focal_interval=r.get("focal_interval"), height_interval_m=r.get("height_interval_m"),
+        pitch_interval_deg=r.get("pitch_interval_deg"),
+        roll_interval_deg=r.get("roll_interval_deg"), reasons=r.get("reasons", []),
     )  # fmt: skip
 
 

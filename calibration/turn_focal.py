@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import least_squares, minimize_scalar
 
 from geometry.camera import PinholeCamera
 from geometry.gps_track import COURSE_WINDOW_S, GpsTrack
@@ -65,18 +65,25 @@ def off_radial(source_px, from_px, foe_px) -> np.ndarray:
 
 
 def focus_of_expansion(target_px: np.ndarray, source_px: np.ndarray) -> np.ndarray:
-    """The point ``(2,)`` px that a pair's flow radiates from, by reweighted least squares on
-    the flow lines (each weighted by its length's inverse: a distance in pixels)."""
+    """The point ``(2,)`` px that a nearly straight pair's flow radiates from.
+
+    "Straight" pairs still turn and pitch a little (below ``STRAIGHT_RZ``: up to a pixel or
+    two of shift at wide angles), and a shift the size of a far feature's radial flow moves a
+    focus fitted to radial lines alone by tens of pixels (measured on the held-out sweep: 10-25
+    px, which biased the turn's focal lengths by 10-40 %). So the flow is modelled as a uniform
+    shift ``s`` (the small rotation) plus a radial flow from the focus ``e``: each feature's
+    flow minus ``s`` must lie on its line through ``e``, fitted robustly (soft L1, 0.3 px)."""
     d = source_px - target_px
     A = np.stack([d[:, 1], -d[:, 0]], 1)
     b = d[:, 1] * target_px[:, 0] - d[:, 0] * target_px[:, 1]
     w = 1.0 / (np.linalg.norm(d, axis=1) + 0.05)
-    for _ in range(5):
-        e = np.linalg.lstsq(A * w[:, None], b * w, rcond=None)[0]
-        r = np.abs(off_radial(source_px, target_px, e))
-        scale = 1.4826 * np.median(r) + 0.05
-        w = 1.0 / (np.linalg.norm(d, axis=1) + 0.05) / np.maximum(1.0, r / (2 * scale))
-    return e
+    start = np.linalg.lstsq(A * w[:, None], b * w, rcond=None)[0]
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return off_radial(source_px - x[2:], target_px, x[:2])
+
+    fit = least_squares(residual, np.r_[start, 0.0, 0.0], loss="soft_l1", f_scale=ROBUST_PX)
+    return fit.x[:2]
 
 
 def vertical_axis(camera: PinholeCamera, foe_px: np.ndarray) -> np.ndarray:

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calibration.focal_fit import FocalFit, FocalObservations, band_coefficient
+from calibration.focal_fit import FocalFit, FocalObservations, band_coefficient, fit_focal
 from calibration.mounting import MAD_TO_SIGMA
 
 BLOCK_S = 3.0
+SHORT_S = 0.5  # pairs up to this long and those longer are fitted apart as well
 DRAWS = 200
 GRID = np.exp(np.linspace(np.log(0.6), np.log(1.4), 271))  # relative to the fitted focal
 LEVEL = 0.9  # the interval holds this share of the draws
@@ -70,7 +71,30 @@ def bootstrap_focal(
     best = f[np.argmin(per_block @ weights.T, axis=0)]
     tail = 50.0 * (1.0 - LEVEL)
     lo, hi = np.percentile(best, [tail, 100.0 - tail])
-    return FocalSpread(float(min(lo, fit.focal)), float(max(hi, fit.focal)), len(ids))
+    apart = [f for f in baseline_fits(obs, fit) if f is not None]
+    lo, hi = min([lo, fit.focal, *apart]), max([hi, fit.focal, *apart])
+    return FocalSpread(float(lo), float(hi), len(ids))
+
+
+def baseline_fits(obs: FocalObservations, fit: FocalFit) -> tuple[float | None, float | None]:
+    """The fit of the short pairs (up to ``SHORT_S``) and of the long ones, apart.
+
+    The bootstrap sees chance, not bias; a bias of the image's turn that is the same all
+    along a segment moves every draw alike. Short and long pairs err differently (a bias per
+    0.1 s link adds up along a long pair's chain while the GPS turn grows with the curve; the
+    course's noise weighs on short pairs), so where the two disagree the interval takes in
+    both."""
+    spans = obs.spans
+    out = []
+    for part in (spans <= SHORT_S, spans > SHORT_S):
+        keep = fit.used & part
+        if keep.sum() < 2:
+            out.append(None)
+            continue
+        sub = FocalObservations(np.asarray(obs.f_hat)[keep], np.asarray(obs.rz)[keep], obs.width,
+                                spans[keep])  # fmt: skip
+        out.append(fit_focal(sub, fit.rz_min).focal)
+    return out[0], out[1]
 
 
 def bootstrap_median(values: np.ndarray, blocks: np.ndarray, draws: int = DRAWS, seed: int = 1):

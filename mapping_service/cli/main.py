@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -96,18 +97,25 @@ def _calibrate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        focal = "none (the segment never turns enough)" if cal.fx is None else f"{cal.fx:.1f} px"
+        focal = "none (the segment never turns enough)"
+        if cal.fx is not None:
+            lo, hi = cal.focal_interval
+            focal = f"{cal.fx:.1f} px  (90 % interval {lo:.1f}-{hi:.1f})"
         print(f"verdict          {cal.verdict}")
+        for reason in cal.reasons:
+            print(f"  because        {reason}")
         print(
             f"focal length     {focal}  (pairs used {cal.frames_used}/{cal.frames_total}, "
             f"largest |r_z| {cal.max_abs_rz:.3f} rad)"
         )
         print(f"principal point  {cal.cx:.1f}, {cal.cy:.1f} px  ({cal.width}x{cal.height})")
-        print(
-            f"camera height    {cal.camera_height_m.value:.2f} m  "
-            f"(+-{cal.camera_height_m.spread:.2f})"
-        )
-        print(f"pitch / roll     {cal.pitch_deg.value:.2f} / {cal.roll_deg.value:.2f} deg")
+        for label, value, (lo, hi), unit in (
+            ("camera height", cal.camera_height_m.value, cal.height_interval_m, "m"),
+            ("pitch", cal.pitch_deg.value, cal.pitch_interval_deg, "deg"),
+            ("roll", cal.roll_deg.value, cal.roll_interval_deg, "deg"),
+        ):
+            known = f"{lo:.2f}-{hi:.2f}" if math.isfinite(lo) else "unknown"
+            print(f"{label:<16} {value:.2f} {unit}  (90 % interval {known})")
         print(f"yaw offset       {cal.yaw_deg.value:.2f} deg")
     return 0
 

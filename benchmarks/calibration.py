@@ -34,8 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for ``benchmarks
 import numpy as np
 
 from benchmarks.calibration_sweep import print_sweep, sweep_rows
-from calibration.focal_fit import FocalObservations, fit_focal
-from geometry.frame_pairs import pair_offset
+from calibration.focal_fit import FocalObservations, fit_focal, turn_threshold
 from geometry.gps_files import read_track
 from mapping_service.workers.camera_calibration import calibrate_frames
 from model.inference import NetworkCameraEstimator
@@ -47,6 +46,7 @@ from sim.recorder import SimulationRequest, simulate
 # never; segments that never turn that much are counted, not hidden.
 MIX = (("urban", 12), ("rural", 6), ("hills", 3), ("highway", 3))
 RZ_MINS = (0.0, 0.01, 0.02, 0.03)
+VERDICTS = ("calibrated", "low_confidence", "insufficient_rotation")
 COMPLETE = ".complete"
 
 
@@ -142,12 +142,14 @@ def main() -> None:
         start = time.perf_counter()
         cal, diag = calibrate_frames(frames, fps, estimator, 0.03, track)
         seconds = time.perf_counter() - start
-        k = pair_offset(fps)
         fits = {
-            r: fit_focal(FocalObservations(diag.f_hat, diag.rz, truth["width"], k / fps), r)
+            r: fit_focal(FocalObservations(diag.f_hat, diag.rz, truth["width"], diag.span_s), r)
             for r in RZ_MINS
         }
-        turning = (np.abs(diag.rz) >= 0.03) & np.isfinite(diag.f_hat)
+        # the focal pairs turning at least 0.03 rad per 0.1 s (``turn_threshold``), and the
+        # pose net's 0.1 s pairs turning 0.03 rad
+        turning = (np.abs(diag.rz) >= turn_threshold(0.03, diag.span_s)) & np.isfinite(diag.f_hat)
+        head_turning = np.abs(diag.head_rz) >= 0.03
         absrel, d125 = depth_errors(estimator, frames, folder)
         absrel_gps, d125_gps = depth_errors(estimator, frames, folder, diag.gps_scale or 1.0)
         rows.append(
@@ -162,8 +164,8 @@ def main() -> None:
                 "per_pair_error": float(np.nanmedian(np.abs(diag.f_hat[turning] - f_true) / f_true))
                 if turning.any()
                 else np.nan,
-                "head_error": float(np.median(np.abs(diag.f_head[turning] - f_true) / f_true))
-                if turning.any()
+                "head_error": float(np.median(np.abs(diag.f_head[head_turning] - f_true) / f_true))
+                if head_turning.any()
                 else np.nan,
                 "absrel": absrel,
                 "delta125": d125,
@@ -174,6 +176,7 @@ def main() -> None:
                 "roll_error": abs(cal.roll_deg.value - truth["roll_deg"]),
                 "yaw_error": abs(cal.yaw_deg.value - truth["yaw_deg"]),
                 "calibrated": cal.fx is not None,
+                "verdict": str(cal.verdict),
                 "road_from_flow": diag.road_from_flow,
                 "pp_error_head": float(np.hypot(*np.subtract(diag.head_principal_point, K[:2, 2]))),
                 "pp_error_centre": float(np.hypot(*np.subtract((cal.cx, cal.cy), K[:2, 2]))),
@@ -217,7 +220,16 @@ def main() -> None:
     from_flow = sum(row["road_from_flow"] for row in rows)
     print(f"\nper-pair focal error, head (median)  {100 * median('head_error'):.1f} %")
     print(f"per-pair focal error, turn (median)  {100 * median('per_pair_error'):.1f} %")
-    print(f"per-segment focal error (median)    {100 * np.median(seg) if seg else np.nan:.1f} %")
+    p90 = np.percentile(seg, 90) if seg else np.nan
+    print(
+        f"per-segment focal error (median, p90 of the {len(seg)} segments given one)  "
+        f"{100 * np.median(seg) if seg else np.nan:.1f} % / {100 * p90:.1f} %"
+    )
+    verdicts = [row["verdict"] for row in rows]
+    print(
+        "verdicts calibrated / low_confidence / insufficient_rotation  "
+        + " / ".join(str(verdicts.count(v)) for v in VERDICTS)
+    )
     print(f"depth AbsRel / delta<1.25, network  {median('absrel'):.3f} / {median('delta125'):.3f}")
     gps_depth = f"{median('absrel_gps'):.3f} / {median('delta125_gps'):.3f}"
     print(f"  the same, scaled by GPS distance   {gps_depth}")

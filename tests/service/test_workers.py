@@ -78,7 +78,17 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     assert found == []
 
 
-def test_the_lane_worker_tracks_each_lane_through_the_frames(service, calibrated):
+def test_the_lane_worker_tracks_each_lane_through_the_frames(service, simulated):
+    # A country drive with the device's true camera (the simulator's file): the fake
+    # detector's two straight 30 m lines, fixed in the ego frame, only agree from frame to
+    # frame where the road runs straight (round the corner fixture they swing by metres).
+    folder = simulated.folders[0]
+    headers = {**service.auth(), "Content-Type": "application/json"}
+    body = (folder / "calibration.json").read_bytes()
+    assert service.client.put("/devices/cam-T/camera", content=body, headers=headers).is_success
+    calibrated = upload(service, folder, device_id="cam-T")
+    assert run_calibration(service.ctx, calibrated) == "calibrated"
+
     def stored():
         obs = repo.observations(service.sessions(), calibrated)
         return {(o.frame_index, o.lane_index): np.array(json.loads(o.coordinates)) for o in obs}
@@ -86,7 +96,7 @@ def test_the_lane_worker_tracks_each_lane_through_the_frames(service, calibrated
     service.ctx.settings.lane_tracking = False
     run_lanes(service.ctx, calibrated)
     each = stored()
-    detected = len(range(0, 60, 5))
+    detected = len(range(0, simulated.request.frames, 5))
     assert len(each) == 2 * detected  # every frame's two lines, as detected
     with service.sessions() as s:
         repo.set_status(s, calibrated, "detecting")

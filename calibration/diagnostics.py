@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from calibration.focal_fit import FocalObservations
+
 
 @dataclass(frozen=True)
 class CalibrationDiagnostics:
@@ -16,6 +18,7 @@ class CalibrationDiagnostics:
     f_hat: np.ndarray  # per pair, px: from the turn (the head's if no course)
     used: np.ndarray  # per pair, bool: counted in the focal fit
     span_s: np.ndarray  # per pair, s between its frames
+    start_s: np.ndarray  # per pair, s: its first frame's time
     # The pose net's 0.1 s pairs, every frame with the one 0.1 s later:
     head_rz: np.ndarray  # per pair, rad: the GPS turn where known, else the pose net's yaw
     net_rz: np.ndarray  # per pair, rad: the pose net's yaw
@@ -30,10 +33,25 @@ class CalibrationDiagnostics:
         return {
             "fit_width": fit_width,
             "span_s": [_number(t, 4) for t in np.asarray(self.span_s, float).tolist()],
+            "start_s": [_number(t, 3) for t in np.asarray(self.start_s, float).tolist()],
             "rz": [_number(r, 6) for r in self.rz.tolist()],
             "f_hat": [_number(f, 2) for f in self.f_hat.tolist()],
             "used": [bool(u) for u in self.used.tolist()],
         }
+
+
+def stored_observations(pairs: dict) -> FocalObservations | None:
+    """The focal pairs a stored calibration kept (``pairs_json``), as observations to pool
+    with a later segment of the same device; None for pairs kept before their times were."""
+    if not pairs or "start_s" not in pairs or not pairs.get("rz"):
+        return None
+
+    def column(key: str) -> np.ndarray:
+        return np.array([np.nan if v is None else v for v in pairs[key]], dtype=float)
+
+    return FocalObservations(
+        column("f_hat"), column("rz"), int(pairs["fit_width"]), column("span_s"), column("start_s")
+    )
 
 
 def _number(x: float, digits: int) -> float | None:

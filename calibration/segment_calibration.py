@@ -56,6 +56,7 @@ class SegmentCalibration:
     pitch_interval_deg: tuple[float, float] = (float("nan"), float("nan"))
     roll_interval_deg: tuple[float, float] = (float("nan"), float("nan"))
     reasons: tuple[str, ...] = ()  # why the verdict is not ``calibrated``
+    pooled_segments: int = 1  # segments of the device whose focal pairs the fit pooled
 
     @property
     def K(self) -> np.ndarray | None:
@@ -96,6 +97,7 @@ class SegmentCalibration:
             "residual": self.residual,
             "focal_interval": None if self.focal_interval is None else list(self.focal_interval),
             "focal_blocks": self.focal_blocks,
+            "pooled_segments": self.pooled_segments,
             "reasons": list(self.reasons),
         }
         for name in ("height_interval_m", "pitch_interval_deg", "roll_interval_deg"):

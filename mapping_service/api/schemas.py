@@ -86,6 +86,10 @@ class Intrinsics(BaseModel):
         [], description="why the verdict is not 'calibrated' (a wide interval, an implausible "
         "mount, too few stretches of road that turned)"
     )  # fmt: skip
+    pooled_segments: int = Field(
+        1, description="segments of the device whose frame pairs the focal fit pooled (this "
+        "one and up to four earlier ones)"
+    )  # fmt: skip
 
 
 class Feature(BaseModel):

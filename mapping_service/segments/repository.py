@@ -130,6 +130,25 @@ def device_calibration(session: Session, contributor_id: int, device_id: str) ->
     return next((r for r in rows if (r.result or {}).get("camera_source") != "known"), None)
 
 
+def device_pairs(
+    session: Session, contributor_id: int, device_id: str, other_than: str, limit: int
+) -> list[dict]:
+    """The focal pairs (``result["pairs"]``) of the newest ``limit`` calibrations of other
+    segments of the same device, newest first: each segment kept its own pairs only."""
+    rows = session.scalars(
+        select(Calibration)
+        .join(Segment, Segment.id == Calibration.segment_id)
+        .where(
+            Segment.contributor_id == contributor_id,
+            Segment.device_id == device_id,
+            Calibration.segment_id != other_than,
+        )
+        .order_by(Calibration.created_at.desc())
+        .limit(limit)
+    )
+    return [r.result["pairs"] for r in rows if (r.result or {}).get("pairs")]
+
+
 def replace_observations(
     session: Session, segment_id: str, version: str, rows: list[LaneObservation], path: str
 ) -> None:

@@ -1,11 +1,13 @@
 """The calibration stage of a segment: its video and GPS through ``calibrate_frames``, the
 result stored, the lane stage enqueued. A segment whose device has a known camera
 (``segments.device_cameras``) is given that camera, scaled to its video, and nothing is
-fitted. Idempotent: a segment already past this stage for the current pipeline version only
-has its next stage enqueued again."""
+fitted; otherwise its focal pairs are pooled with those of the device's newest other
+segments, so that the device's camera improves as it drives. Idempotent: a segment already
+past this stage for the current pipeline version only has its next stage enqueued again."""
 
 from __future__ import annotations
 
+from calibration.diagnostics import stored_observations
 from geometry.gps_files import read_track
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import LANES_TASK
@@ -16,6 +18,10 @@ from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.camera_calibration import calibrate_frames
 from mapping_service.workers.context import WorkerContext
 from mapping_service.workers.stages import SegmentFailedError, start_stage
+
+#: A segment's focal length pools the pairs of this many segments of its device at most (its
+#: own and the newest others'): the exact fit's cost grows as the square of the pairs.
+POOLED_SEGMENTS = 5
 
 
 def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
@@ -36,6 +42,12 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         contributor_id, device_id = seg.contributor_id, seg.device_id
         known = device_cameras.get_camera(s, contributor_id, device_id) if device_id else None
         known = None if known is None else dict(known.camera)
+        earlier = (
+            repo.device_pairs(s, contributor_id, device_id, segment_id, POOLED_SEGMENTS - 1)
+            if device_id
+            else []
+        )
+    prior = [o for o in map(stored_observations, earlier) if o is not None]
     if status is not None:
         if status in (Status.CALIBRATED, Status.DETECTING):
             ctx.dispatcher.send(LANES_TASK, segment_id)
@@ -54,6 +66,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         track=track,
         # pairs done, shown as frames of the video (the stage's total)
         progress=lambda d, _: ctx.progress(segment_id, min(d * work.every, n_frames), n_frames),
+        prior=prior,
     )
     data = {**result.at_size(width, height).to_json(), "camera_source": "segment"}
     with unit_of_work(ctx.sessions) as s:

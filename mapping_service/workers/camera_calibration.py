@@ -6,13 +6,14 @@ through ``model.inference`` and the GPS course give each turning pair's focal le
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from calibration.diagnostics import CalibrationDiagnostics
-from calibration.focal_fit import FocalObservations, fit_focal
+from calibration.focal_fit import FocalObservations, fit_focal, pool
 from calibration.mounting import GroundPlane, fit_ground_plane
 from calibration.road_flow import road_plane, road_tracks
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
@@ -69,6 +70,7 @@ def calibrate_frames(
     rz_min: float = 0.03,
     track: GpsTrack | None = None,
     progress: Callable[[int, int], None] | None = None,
+    prior: Sequence[FocalObservations] = (),
 ) -> tuple[SegmentCalibration, CalibrationDiagnostics]:
     """``frames (N, H, W, 3) uint8``; ``track``, the segment's GPS, if any. Its distances
     correct the depth scale used for the camera height, and its turns (from the course, where
@@ -76,7 +78,11 @@ def calibrate_frames(
     the networks' own yaw, on a camera whose focal length they have not learnt, is off by as
     much as the focal length (measured: half the true turn for a 1.08 W focal length), since
     only their product moves the image. Without courses the pose net's yaw and the intrinsics
-    head's focal length are all there is. ``progress(done, total)`` follows the pairs."""
+    head's focal length are all there is. ``progress(done, total)`` follows the pairs.
+
+    ``prior``: focal pairs of earlier segments of the same camera (at this width, with their
+    GPS turns): pooled with this segment's, so that a device's focal length, and its
+    interval, improve as it drives; the mount is this segment's own."""
     n, h, w = frames.shape[:3]
     k = pair_offset(fps)
     if n <= k:
@@ -121,6 +127,10 @@ def calibrate_frames(
         pred = np.linalg.norm(translations, axis=1)
         ok = np.isfinite(gps) & (pred > 1e-3) & (gps > 0.2)
         scale = float(np.median(gps[ok] / pred[ok])) if ok.any() else None
+    own = obs
+    earlier = [p for p in prior if p.width == w]
+    if earlier and np.isfinite(gps_turn).any():
+        obs = pool([*earlier, own])  # this segment's pairs last
     # Back-project the road with the fitted focal length (the per-pair median if none).
     fit = fit_focal(obs, rz_min=rz_min)
     measured = obs.f_hat[np.isfinite(obs.f_hat)]
@@ -146,7 +156,11 @@ def calibrate_frames(
         straight = travel[np.abs(rz) < STRAIGHT_RZ]
     centre = np.array([principal_point])
     cal = calibrate_segment(obs, h, centre, planes, straight, rz_min, fit, plane_t)
+    if obs is not own:
+        cal = dataclasses.replace(cal, pooled_segments=len(earlier) + 1)
+    mine = fit.used[len(obs.rz) - len(own.rz) :]
     diag = CalibrationDiagnostics(
-        obs.rz, obs.f_hat, fit.used, obs.spans, rz, net_rz, f_head, scale, head_pp, from_flow
-    )
+        own.rz, own.f_hat, mine, own.spans, own.starts, rz, net_rz, f_head, scale, head_pp,
+        from_flow,
+    )  # fmt: skip
     return cal, diag

@@ -78,6 +78,24 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     assert found == []
 
 
+def test_a_devices_later_segment_pools_the_pairs_of_its_earlier_ones(service, calibrated, corner):
+    def camera(seg_id):
+        return service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
+
+    first = camera(calibrated)
+    later = upload(service, corner, device_id="cam-A")  # the same dashcam drives again
+    assert run_calibration(service.ctx, later) == "calibrated"
+    second = camera(later)
+    assert (first["pooled_segments"], second["pooled_segments"]) == (1, 2)
+    assert second["frames_total"] == 2 * first["frames_total"]
+    # Two drives are two looks at the camera: the interval narrows.
+    (lo1, hi1), (lo2, hi2) = first["focal_interval"], second["focal_interval"]
+    assert lo2 <= second["fx"] <= hi2 and hi2 - lo2 < hi1 - lo1
+    # Each segment keeps its own pairs, so a third would pool each drive once.
+    with service.sessions() as s:
+        assert len(repo.calibration(s, later).result["pairs"]["rz"]) == first["frames_total"]
+
+
 def test_the_lane_worker_tracks_each_lane_through_the_frames(service, simulated):
     # A country drive with the device's true camera (the simulator's file): the fake
     # detector's two straight 30 m lines, fixed in the ego frame, only agree from frame to

@@ -189,6 +189,7 @@ def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
         focal_interval=r.get("focal_interval"), height_interval_m=r.get("height_interval_m"),
         pitch_interval_deg=r.get("pitch_interval_deg"),
         roll_interval_deg=r.get("roll_interval_deg"), reasons=r.get("reasons", []),
+        pooled_segments=r.get("pooled_segments", 1),
     )  # fmt: skip
 
 

@@ -58,9 +58,11 @@ class Intrinsics(BaseModel):
     segment_id: str
     verdict: str = Field(examples=["ok"])
     camera_source: str = Field(
-        "segment", description="'segment' (fitted from this segment), 'device' when the "
-        "segment turned too little and the same device's newest calibration is used, or "
-        "'known' when the device's camera was given (PUT /devices/{device_id}/camera)"
+        "segment", description="'segment' (fitted from this segment), 'pooled' (fitted from "
+        "this segment's frame pairs with those of up to four earlier segments of its device), "
+        "'device' when the segment turned too little, nothing could be pooled and the same "
+        "device's newest calibration is used, or 'known' when the device's camera was given "
+        "(PUT /devices/{device_id}/camera)"
     )  # fmt: skip
     fx: float | None = Field(examples=[612.4])
     fy: float | None = Field(examples=[612.4])

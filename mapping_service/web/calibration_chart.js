@@ -70,6 +70,7 @@ export function drawCalibration(container, pic) {
     transform: `rotate(-90 14 ${(H - M.bottom + M.top) / 2})` }, "f̂ (px)"));
   let title = pic.fx !== null ? `f = ${pic.fx.toFixed(1)} px` : "no focal length";
   if (pic.camera_source === "device") title += " (the device's, from another segment)";
+  if (pic.camera_source === "pooled") title += " (this segment's pairs pooled with its device's)";
   root.append(svg("text", { x: M.left, y: 20, "font-size": 13, "font-weight": 600 },
     `${title} · ${pic.verdict} · pairs used ${pic.frames_used} of ${pic.frames_total}`));
   root.dataset.pairsDrawn = String(drawn);

@@ -121,7 +121,8 @@ async function loadCalibration(id) {
     state.calibrationPairs = drawCalibration($("calibration-chart"), pic);
     fillList($("camera-props"), [
       ["focal length", fixed(pic.fx, 1, " px")],
-      ["verdict", pic.verdict + (pic.camera_source === "device" ? " (the device's camera)" : "")],
+      ["verdict", pic.verdict + ({ device: " (the device's camera)",
+        pooled: " (pooled with the device's earlier segments)" }[pic.camera_source] || "")],
       ["pairs used", `${pic.frames_used} of ${pic.frames_total}`],
       ["camera height", fixed(pic.camera_height_m, 2, " m")],
       ["pitch", fixed(pic.pitch_deg, 2, "°")],

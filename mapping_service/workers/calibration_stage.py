@@ -68,7 +68,8 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         progress=lambda d, _: ctx.progress(segment_id, min(d * work.every, n_frames), n_frames),
         prior=prior,
     )
-    data = {**result.at_size(width, height).to_json(), "camera_source": "segment"}
+    source = "pooled" if result.pooled_segments > 1 else "segment"
+    data = {**result.at_size(width, height).to_json(), "camera_source": source}
     with unit_of_work(ctx.sessions) as s:
         seg = repo.get(s, segment_id, lock=True)
         if seg is None or seg.status in FINAL:  # deleted while it was being calibrated

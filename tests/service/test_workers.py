@@ -18,6 +18,8 @@ from mapping_service.workers.calibration_stage import run_calibration
 from mapping_service.workers.lane_stage import run_lanes
 from mapping_service.workers.map_stage import run_fusion
 from mapping_service.workers.tasks import reconcile, run_stage
+from model.inference import read_frames
+from sim.video import VideoWriter
 from tests.service.conftest import row_count
 from tests.service.test_api_upload import post
 
@@ -78,22 +80,32 @@ def test_a_segment_goes_from_upload_to_the_map(service, calibrated):
     assert found == []
 
 
-def test_a_devices_later_segment_pools_the_pairs_of_its_earlier_ones(service, calibrated, corner):
+def test_a_devices_later_segment_pools_the_pairs_of_its_earlier_ones(
+    service, calibrated, corner, tmp_path
+):
     def camera(seg_id):
         return service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
 
+    # The same dashcam drives again: the corner's first 5 s, written anew (another video).
+    frames, fps = read_frames(corner / "video.mp4")
+    with VideoWriter(tmp_path / "video.mp4", frames.shape[2], frames.shape[1], fps) as out:
+        for frame in frames[:50]:
+            out.write(frame)
+    (tmp_path / "gps.csv").write_bytes((corner / "gps.csv").read_bytes())
     first = camera(calibrated)
-    later = upload(service, corner, device_id="cam-A")  # the same dashcam drives again
-    assert run_calibration(service.ctx, later) == "calibrated"
+    later = upload(service, tmp_path, device_id="cam-A")
+    assert later != calibrated and run_calibration(service.ctx, later) == "calibrated"
     second = camera(later)
     assert (first["pooled_segments"], second["pooled_segments"]) == (1, 2)
-    assert second["frames_total"] == 2 * first["frames_total"]
-    # Two drives are two looks at the camera: the interval narrows.
-    (lo1, hi1), (lo2, hi2) = first["focal_interval"], second["focal_interval"]
-    assert lo2 <= second["fx"] <= hi2 and hi2 - lo2 < hi1 - lo1
-    # Each segment keeps its own pairs, so a third would pool each drive once.
+    own = sum(50 - m for m in BASELINE_LINKS)
+    assert second["frames_total"] == first["frames_total"] + own
+    # (That the interval narrows with independent drives is tested on the fit itself, in
+    # tests/calibration/test_focal_uncertainty.py; these two drives share their corner.)
+    lo, hi = second["focal_interval"]
+    assert lo <= second["fx"] <= hi and abs(second["fx"] - first["fx"]) < 0.05 * first["fx"]
+    # Each segment keeps its own pairs, so that a third pools each drive once.
     with service.sessions() as s:
-        assert len(repo.calibration(s, later).result["pairs"]["rz"]) == first["frames_total"]
+        assert len(repo.calibration(s, later).result["pairs"]["rz"]) == own
 
 
 def test_the_lane_worker_tracks_each_lane_through_the_frames(service, simulated):
@@ -171,12 +183,19 @@ def test_too_little_turning_is_its_own_final_status(service, simulated):
     assert service.queued("lanes") == []
 
 
-def test_a_straight_segment_borrows_its_devices_calibration(service, calibrated, simulated):
+def test_a_straight_segment_fits_its_focal_length_on_its_devices_pairs(
+    service, calibrated, simulated
+):
     seg_id = upload(service, simulated.folders[0], device_id="cam-A")
     assert run_calibration(service.ctx, seg_id) == "calibrated"
     cam = service.client.get(f"/segments/{seg_id}/intrinsics", headers=service.auth()).json()
     own = service.client.get(f"/segments/{calibrated}/intrinsics", headers=service.auth()).json()
-    assert cam["camera_source"] == "device" and cam["fx"] == own["fx"]
+    # None of its own pairs turned enough: the pooled fit is the corner's.
+    assert cam["camera_source"] == "pooled" and cam["pooled_segments"] == 2
+    # (equal but for the rounding of the pairs it keeps)
+    assert (
+        cam["fx"] == pytest.approx(own["fx"], rel=1e-4) and cam["frames_used"] == own["frames_used"]
+    )
 
 
 def test_a_fault_is_retried_then_fails_the_segment_with_its_reason(service, simulated):

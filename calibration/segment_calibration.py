@@ -105,8 +105,9 @@ class SegmentCalibration:
             out[name] = None if not np.isfinite([lo, hi]).all() else [lo, hi]
         for name in ("camera_height_m", "pitch_deg", "roll_deg", "yaw_deg"):
             rv: RobustValue = getattr(self, name)
-            out[name] = rv.value
-            out[f"{name}_spread"] = rv.spread
+            # null, not NaN, where nothing was seen (JSON has no NaN; PostgreSQL refuses it)
+            out[name] = rv.value if np.isfinite(rv.value) else None
+            out[f"{name}_spread"] = rv.spread if np.isfinite(rv.spread) else None
         return out
 
 

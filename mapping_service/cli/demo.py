@@ -97,10 +97,14 @@ def run_demo(args: argparse.Namespace) -> int:
             print(f"segment {final['status']}: {final.get('error')}", file=sys.stderr)
             return 1
         cam = client.http.get(f"/segments/{seg_id}/intrinsics").json()
+
+        def num(key: str, digits: int) -> str:  # null where the calibration saw nothing
+            return "unknown" if cam[key] is None else f"{cam[key]:.{digits}f}"
+
         print(
-            f"camera: fx {cam['fx']:.1f} px, principal point ({cam['cx']:.1f}, {cam['cy']:.1f}), "
-            f"{cam['width']}x{cam['height']}, height {cam['camera_height_m']:.2f} m, pitch "
-            f"{cam['pitch_deg']:.2f} deg ({cam['verdict']}, {cam['frames_used']} of "
+            f"camera: fx {num('fx', 1)} px, principal point ({cam['cx']:.1f}, {cam['cy']:.1f}), "
+            f"{cam['width']}x{cam['height']}, height {num('camera_height_m', 2)} m, pitch "
+            f"{num('pitch_deg', 2)} deg ({cam['verdict']}, {cam['frames_used']} of "
             f"{cam['frames_total']} pairs used)"
         )
         lanes = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]

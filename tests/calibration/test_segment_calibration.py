@@ -155,3 +155,14 @@ def test_mount_intervals_from_one_stretch_are_as_wide_as_its_spread():
     lo, hi = cal.height_interval_m
     assert hi - lo >= 2 * 1.645 * cal.camera_height_m.spread * 0.99
     assert cal.verdict is Verdict.LOW_CONFIDENCE and any("height" in r for r in cal.reasons)
+
+
+def test_what_was_not_seen_is_null_in_strict_json():
+    """No road plane and no straight driving: no height, pitch, roll or yaw; the JSON says
+    null (PostgreSQL's json type refuses NaN)."""
+    rng = np.random.default_rng(8)
+    cal = _mounted(_corner_drive(rng, 400.0, rng.uniform(0.0, 40.0, 60)), [])
+    out = json.loads(json.dumps(cal.to_json(), allow_nan=False))
+    assert out["fx"] is not None and out["verdict"] == "low_confidence"
+    assert out["yaw_deg"] is None and out["camera_height_m"] is None
+    assert out["height_interval_m"] is None

@@ -72,7 +72,8 @@ def main() -> None:
     estimator = NetworkCameraEstimator()
     rows, earlier = [], []
     for folder in device_segments(Path(args.data), args.segments):
-        f_true = json.loads((folder / "calibration.json").read_text())["intrinsic"][0][0]
+        truth = json.loads((folder / "calibration.json").read_text())
+        f_true = truth["intrinsic"][0][0]
         frames, fps, _ = decode_video(folder / "video.mp4")
         prior = earlier[-(POOLED_SEGMENTS - 1) :]
         cal, diag = calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"),
@@ -86,8 +87,7 @@ def main() -> None:
             "segment": folder.name, "pooled": cal.pooled_segments, "verdict": str(cal.verdict),
             "error": rel, "lo": None if iv is None else 100 * (iv[0] / f_true - 1),
             "hi": None if iv is None else 100 * (iv[1] / f_true - 1),
-            "height_error": cal.camera_height_m.value
-            - json.loads((folder / "calibration.json").read_text())["camera_height_m"],
+            "height_error": cal.camera_height_m.value - truth["camera_height_m"],
         })  # fmt: skip
     print("| segments driven | pooled | verdict | focal error | 90 % interval | height error |")
     print("|---|---|---|---|---|---|")

@@ -124,7 +124,7 @@ def turn_threshold(rz_min: float, span_s: np.ndarray | float) -> np.ndarray:
     square root of its number of links: the chained turn's error grows as that root, so the
     pair's turn stands as far above its own error as a 0.1 s pair's at ``r_z_min``."""
     ratio = np.asarray(span_s, dtype=float) / REFERENCE_SPAN_S
-    return np.maximum(rz_min * np.where(ratio > 1.0, np.sqrt(np.maximum(ratio, 1.0)), ratio), 1e-9)
+    return np.maximum(rz_min * np.minimum(ratio, np.sqrt(ratio)), 1e-9)  # the root beyond 1
 
 
 def objective(f: np.ndarray, f_hat: np.ndarray, rz: np.ndarray, width: int) -> np.ndarray:

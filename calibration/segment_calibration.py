@@ -136,17 +136,13 @@ def calibrate_segment(
     kept = [(p, t) for p, t in zip(planes, times) if p is not None]
     good = [p for p, _ in kept]
     blocks = pair_blocks(np.array([t for _, t in kept]))
-    heights = robust_value([p.height for p in good])
-    pitch = robust_value([np.degrees(p.pitch) for p in good])
-    roll = robust_value([np.degrees(p.roll) for p in good])
-    mount = {
-        name: bootstrap_median(np.asarray(v, dtype=float), blocks)[0]
-        for name, v in (
-            ("height", [p.height for p in good]),
-            ("pitch", [np.degrees(p.pitch) for p in good]),
-            ("roll", [np.degrees(p.roll) for p in good]),
-        )
+    values = {
+        "height": np.array([p.height for p in good]),
+        "pitch": np.degrees([p.pitch for p in good]),
+        "roll": np.degrees([p.roll for p in good]),
     }
+    heights, pitch, roll = (robust_value(values[k]) for k in ("height", "pitch", "roll"))
+    mount = {name: bootstrap_median(v, blocks)[0] for name, v in values.items()}
     yaws = (
         [
             yaw_from_travel(d, np.radians(pitch.value), np.radians(roll.value))

@@ -44,6 +44,7 @@ STRAIGHT_RZ = 0.004  # rad per pair: a GPS turn below this is driving straight
 class TurnFocal:
     f_hat: np.ndarray  # (N,) px per pair, nan where not measured
     foe_px: np.ndarray | None  # (2,) focus of expansion of straight driving, if any was seen
+    gps_turn: np.ndarray  # (N,) rad per pair: the course's turn it was matched to
 
 
 def focal_grid(width: int) -> np.ndarray:
@@ -131,7 +132,7 @@ def focal_from_turns(
     straight = enough & (np.abs(np.nan_to_num(gps_turn, nan=1.0)) < STRAIGHT_RZ)
     pair_turn = gps.turned(pair_t0, pair_t1)
     if not straight.any():
-        return TurnFocal(np.full(len(pair_t0), np.nan), None)
+        return TurnFocal(np.full(len(pair_t0), np.nan), None, pair_turn)
     foes = [focus_of_expansion(*tracks[i]) for i in np.nonzero(straight)[0]]
     foe = np.median(foes, axis=0)
     grid = focal_grid(width)
@@ -148,7 +149,7 @@ def focal_from_turns(
         image_turn[:, j] = gps.turned_from(chain_t, heading, pair_t0, pair_t1)
     f_hat = _matching_focal(grid, image_turn, pair_turn)
     f_hat[~tracked_throughout(chain_t, enough, pair_t0, pair_t1)] = np.nan
-    return TurnFocal(f_hat, foe)
+    return TurnFocal(f_hat, foe, pair_turn)
 
 
 def tracked_throughout(

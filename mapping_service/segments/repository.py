@@ -113,20 +113,25 @@ def calibration(session: Session, segment_id: str) -> Calibration | None:
     return session.get(Calibration, segment_id)
 
 
+def _device_calibrations(session: Session, contributor_id: int, device_id: str, limit: int,
+                         *where) -> list[Calibration]:  # fmt: skip
+    """The newest ``limit`` calibrations of the device's segments that meet ``where``."""
+    return list(
+        session.scalars(
+            select(Calibration)
+            .join(Segment, Segment.id == Calibration.segment_id)
+            .where(Segment.contributor_id == contributor_id, Segment.device_id == device_id, *where)
+            .order_by(Calibration.created_at.desc())
+            .limit(limit)
+        )
+    )
+
+
 def device_calibration(session: Session, contributor_id: int, device_id: str) -> Calibration | None:
     """The newest calibration with a focal length fitted for another segment of the same
     device (a known camera given by hand is not borrowed: it may have been taken back)."""
-    rows = session.scalars(
-        select(Calibration)
-        .join(Segment, Segment.id == Calibration.segment_id)
-        .where(
-            Segment.contributor_id == contributor_id,
-            Segment.device_id == device_id,
-            Calibration.verdict.in_((Verdict.CALIBRATED, Verdict.LOW_CONFIDENCE)),
-        )
-        .order_by(Calibration.created_at.desc())
-        .limit(50)
-    )
+    fitted = Calibration.verdict.in_((Verdict.CALIBRATED, Verdict.LOW_CONFIDENCE))
+    rows = _device_calibrations(session, contributor_id, device_id, 50, fitted)
     return next((r for r in rows if (r.result or {}).get("camera_source") != "known"), None)
 
 
@@ -135,17 +140,8 @@ def device_pairs(
 ) -> list[dict]:
     """The focal pairs (``result["pairs"]``) of the newest ``limit`` calibrations of other
     segments of the same device, newest first: each segment kept its own pairs only."""
-    rows = session.scalars(
-        select(Calibration)
-        .join(Segment, Segment.id == Calibration.segment_id)
-        .where(
-            Segment.contributor_id == contributor_id,
-            Segment.device_id == device_id,
-            Calibration.segment_id != other_than,
-        )
-        .order_by(Calibration.created_at.desc())
-        .limit(limit)
-    )
+    others = Calibration.segment_id != other_than
+    rows = _device_calibrations(session, contributor_id, device_id, limit, others)
     return [r.result["pairs"] for r in rows if (r.result or {}).get("pairs")]
 
 

@@ -42,12 +42,12 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         contributor_id, device_id = seg.contributor_id, seg.device_id
         known = device_cameras.get_camera(s, contributor_id, device_id) if device_id else None
         known = None if known is None else dict(known.camera)
+        fits = status is None and known is None and device_id  # else nothing is pooled
         earlier = (
             repo.device_pairs(s, contributor_id, device_id, segment_id, POOLED_SEGMENTS - 1)
-            if device_id
+            if fits
             else []
         )
-    prior = [o for o in map(stored_observations, earlier) if o is not None]
     if status is not None:
         if status in (Status.CALIBRATED, Status.DETECTING):
             ctx.dispatcher.send(LANES_TASK, segment_id)
@@ -66,7 +66,7 @@ def run_calibration(ctx: WorkerContext, segment_id: str) -> str:
         track=track,
         # pairs done, shown as frames of the video (the stage's total)
         progress=lambda d, _: ctx.progress(segment_id, min(d * work.every, n_frames), n_frames),
-        prior=prior,
+        prior=[o for o in map(stored_observations, earlier) if o is not None],
     )
     source = "pooled" if result.pooled_segments > 1 else "segment"
     data = {**result.at_size(width, height).to_json(), "camera_source": source}

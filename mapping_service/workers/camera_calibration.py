@@ -115,7 +115,7 @@ def calibrate_frames(
         first, last = baseline_pairs(len(chain) - 1)
         p0, p1 = chain[first] / fps, chain[last] / fps
         turns = focal_from_turns(tracks, chain / fps, p0, p1, track, w, h, principal_point)
-        obs = FocalObservations(turns.f_hat, track.turned(p0, p1), w, span_s=p1 - p0, start_s=p0)
+        obs = FocalObservations(turns.f_hat, turns.gps_turn, w, span_s=p1 - p0, start_s=p0)
         foe = turns.foe_px
     translations = np.array([m.T_source_from_target[:3, 3] for m in motions])
     travel = np.array(

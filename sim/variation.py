@@ -19,7 +19,8 @@ from sim.road import Centreline
 from sim.terrain import Terrain
 
 #: (dash, gap) metres drawn on top of a preset's own: the US's 3/9, the UK's 2/7 and 4/2
-#: (motorway and warning), Germany's 6/12 and 3/6, France's 3/10 and 39/13 (T'3 approach).
+#: (motorway and warning), Germany's 6/12 and 3/6, France's 3/10 and 39/13 (T'3 approach), and
+#: raised markers about 1.2 m apart (California's Botts' dots, as on TuSimple's highways).
 COUNTRY_DASHES = (
     (3.0, 9.0),
     (2.0, 7.0),
@@ -28,6 +29,7 @@ COUNTRY_DASHES = (
     (3.0, 6.0),
     (3.0, 10.0),
     (39.0, 13.0),
+    (0.15, 1.05),
 )
 GUARDRAIL_SEGMENT_M = 4.0
 GUARDRAIL_GREY = np.array([0.55, 0.56, 0.58])

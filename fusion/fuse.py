@@ -16,12 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fusion.line_match import StationMean, matches, station_mean
-from fusion.offsets import (
-    MapPoints,
-    local_gauge,
-    refine_offset,
-    search_offset,
-)
+from fusion.offsets import MapPoints, local_gauge, search_offset
+from fusion.pose_graph import relative_offsets, solve_offsets
+from fusion.registration import Correction, register
 from fusion.traversal_lines import traversal_lines
 from fusion.types import (
     FusedLane,
@@ -53,11 +50,12 @@ class _MapLine:
         return self._box
 
 
-def _shifted(line: TraversalLine, offset: np.ndarray) -> np.ndarray:
-    return line.points + np.array([offset[0], offset[1], 0.0])
+def _shifted(line: TraversalLine, corr: Correction) -> np.ndarray:
+    shift = corr.of_line(line)
+    return line.points + np.column_stack([shift, np.zeros(len(shift))])
 
 
-def _refit(m: _MapLine, offsets: dict[str, np.ndarray], cfg: FusionConfig) -> None:
+def _refit(m: _MapLine, offsets: dict[str, Correction], cfg: FusionConfig) -> None:
     members = [
         (_shifted(ln, offsets[t.segment_id]), t.weight * np.minimum(ln.support, SUPPORT_CAP))
         for t, ln in m.members
@@ -67,14 +65,14 @@ def _refit(m: _MapLine, offsets: dict[str, np.ndarray], cfg: FusionConfig) -> No
         m.frame = StationFrame(max(m.pieces, key=lambda p: len(p.points)).points)
 
 
-def _new_line(t: Traversal, line: TraversalLine, offset: np.ndarray) -> _MapLine:
+def _new_line(t: Traversal, line: TraversalLine, offset: Correction) -> _MapLine:
     pts = _shifted(line, offset)
     return _MapLine([(t, line)], [StationMean(pts, line.support, np.full(len(pts), np.nan))],
                     StationFrame(pts))  # fmt: skip
 
 
-def _points(lines: list[TraversalLine]) -> tuple[np.ndarray, np.ndarray]:
-    pts = np.concatenate([ln.points[:, :2] for ln in lines])
+def _points(lines: list[TraversalLine], corr: Correction) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.concatenate([_shifted(ln, corr)[:, :2] for ln in lines])
     return pts, np.concatenate([np.minimum(ln.support, SUPPORT_CAP) for ln in lines])
 
 
@@ -84,18 +82,19 @@ def _shared(map_lines: list[_MapLine]) -> MapPoints | None:
     return MapPoints.of(shared or [p.points for m in map_lines for p in m.pieces])
 
 
-def _associate(order, lines, offsets, cfg: FusionConfig, prior=None) -> list[_MapLine]:
-    """Map lines built traversal by traversal. Each traversal's offset is searched for
-    against ``prior`` (an earlier map) when given, else against the map built so far."""
+def _associate(order, lines, offsets, cfg: FusionConfig, prior=None, search=True) -> list[_MapLine]:
+    """Map lines built traversal by traversal. Each traversal's correction is moved by the
+    rigid shift searched for against ``prior`` (an earlier map) when given, else against the
+    map built so far."""
     map_lines: list[_MapLine] = []
     for t in order:
         own = sorted(lines[t.segment_id], key=lambda ln: -len(ln.points))
         if not own:
             continue
         ref = prior if prior is not None else _shared(map_lines) if map_lines else None
-        if ref is not None:
-            offsets[t.segment_id] = search_offset(*_points(own), ref, cfg)
         o = offsets[t.segment_id]
+        if ref is not None and search:
+            o.move(search_offset(*_points(own, o), ref, cfg))
         for line in own:
             pts = _shifted(line, o)
             best, lateral = None, np.inf
@@ -114,21 +113,30 @@ def _associate(order, lines, offsets, cfg: FusionConfig, prior=None) -> list[_Ma
 
 
 def _settle(order, lines, offsets, map_lines, cfg: FusionConfig, rounds: int) -> None:
-    """Alternates: every offset against the current map, the offsets' local mean to zero
-    (``local_gauge``), the map lines re-averaged with them."""
+    """Alternates: every traversal registered to the current map (``fusion.registration``),
+    the corrections' local mean taken out of every knot (``local_gauge``), the map lines
+    re-averaged with them."""
     for _ in range(rounds):
         ref = _shared(map_lines)
         if ref is None:
             return
-        weights, centres = {}, {}
+        shifts, weights, centres = {}, {}, {}
         for t in order:
             own = lines[t.segment_id]
             if own:
-                pts, w = _points(own)
-                offsets[t.segment_id] = refine_offset(pts, w, ref, cfg, offsets[t.segment_id])
-                weights[t.segment_id] = t.weight * float(w.sum())
-                centres[t.segment_id] = np.average(pts, axis=0, weights=w + 1e-9)
-        offsets.update(local_gauge(offsets, centres, weights))
+                corr = offsets[t.segment_id]
+                w = [np.minimum(ln.support, SUPPORT_CAP) for ln in own]
+                register(corr, own, w, ref, cfg)
+                for k, support in enumerate(corr.support(own, w)):
+                    key = (t.segment_id, k)
+                    shifts[key], centres[key] = corr.shifts[k], corr.where[k]
+                    weights[key] = t.weight * float(support)
+        centred = local_gauge(shifts, centres, weights)
+        for (sid, k), shift in centred.items():
+            corr = offsets[sid]
+            if corr.anchor is not None:
+                corr.anchor[k] += shift - corr.shifts[k]
+            corr.shifts[k] = shift
         for m in map_lines:
             _refit(m, offsets, cfg)
 
@@ -186,8 +194,17 @@ def fuse(
             lines[t.segment_id] = traversal_lines(t, cfg)
     length = {k: round(sum(len(ln.points) for ln in v), 1) for k, v in lines.items()}
     order = sorted(whole, key=lambda t: (-length[t.segment_id], t.segment_id))
-    offsets = {t.segment_id: np.zeros(2) for t in order}
-    map_lines = _associate(order, lines, offsets, cfg)
+    offsets = {
+        t.segment_id: Correction.along(lines[t.segment_id], t.path, cfg.knot_m) for t in order
+    }
+    placed = False
+    if cfg.pairwise:  # every traversal placed against the others first (fusion.pose_graph)
+        ids = [t.segment_id for t in order]
+        pairs = relative_offsets(ids, lines, cfg, SUPPORT_CAP)
+        for sid, shift in zip(ids, solve_offsets(len(ids), pairs, cfg)):
+            offsets[sid].move(shift)
+        placed = bool(pairs)
+    map_lines = _associate(order, lines, offsets, cfg, search=not placed)
     _settle(order, lines, offsets, map_lines, cfg, cfg.rounds)
     # Once more from the settled map: a traversal placed a lane off while the map was young
     # finds its place now, and the lines are grouped again with the settled offsets.
@@ -195,7 +212,7 @@ def fuse(
     _settle(order, lines, offsets, map_lines, cfg, cfg.rounds)
     map_lines = _merge_duplicates(map_lines, offsets, cfg)
     lanes = [lane for m in map_lines for lane in _summaries(m, offsets, cfg)]
-    return FusionResult(lanes, offsets)
+    return FusionResult(lanes, {k: c.mean() for k, c in offsets.items()})
 
 
 def _summaries(m: _MapLine, offsets, cfg: FusionConfig) -> list[FusedLane]:

@@ -108,13 +108,15 @@ def refine_offset(
 
 #: The reach (m, a Gaussian's sigma) of the local average the offsets are centred on.
 GAUGE_RADIUS_M = 60.0
+#: Huber scale (m) of that average: a receiver placed far off (a wrong match, an outlying
+#: fix) does not move the map, while the biases of ordinary receivers (metres) average out.
+GAUGE_HUBER_M = 3.0
+GAUGE_STEPS = 4
 
 
-def local_gauge(
-    offsets: dict[str, np.ndarray], centres: dict[str, np.ndarray], weights: dict[str, float]
-) -> dict[str, np.ndarray]:
-    """The offsets less the Gaussian-weighted mean offset of the traversals around each (by
-    the distance between their weighted centres)."""
+def local_gauge(offsets: dict, centres: dict, weights: dict) -> dict:
+    """The offsets less the robust (Huber) Gaussian-weighted mean offset of those around each
+    (by the distance between their centres); keys are any sortable ids."""
     ids = sorted(weights)
     if not ids:
         return offsets
@@ -124,6 +126,10 @@ def local_gauge(
     d2 = ((c[:, None, :] - c[None, :, :]) ** 2).sum(-1)
     kernel = np.exp(-d2 / (2 * GAUGE_RADIUS_M**2)) * w[None, :]
     mean = kernel @ o / np.maximum(kernel.sum(1, keepdims=True), 1e-12)
+    for _ in range(GAUGE_STEPS):
+        far = np.linalg.norm(o[None, :, :] - mean[:, None, :], axis=2)
+        k = kernel * np.minimum(1.0, GAUGE_HUBER_M / np.maximum(far, 1e-12))
+        mean = k @ o / np.maximum(k.sum(1, keepdims=True), 1e-12)
     out = dict(offsets)
     for i, k in enumerate(ids):
         out[k] = o[i] - mean[i]

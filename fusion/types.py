@@ -26,6 +26,14 @@ class FusionConfig:
     offset_prior_m: float = 2.0
     #: Points further than this (m) from the map do not pull a traversal's offset.
     offset_inlier_m: float = 0.75
+    #: A traversal's correction is a shift at knots this far apart (m) along its path, linear
+    #: between them (``fusion.registration``; 0: one rigid shift), changing by about
+    #: ``knot_step_m`` from one knot to the next.
+    knot_m: float = 25.0
+    knot_step_m: float = 0.25
+    #: Place the traversals against each other (``fusion.pose_graph``) before the map is
+    #: built, instead of each against the map built so far.
+    pairwise: bool = True
     #: Huber scale (m) of the robust mean across traversals.
     huber_m: float = 0.4
     #: Gaps (m) in a line's support that are bridged; longer ones split it.

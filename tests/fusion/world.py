@@ -40,19 +40,24 @@ def traversal(
     s_range: tuple[float, float] = (20.0, 330.0),
     noise_m: float = 0.05,
     lines=LINES,
+    wander=None,
 ) -> Traversal:
     """Frames every 5 m over ``s_range`` of a car in the lane right of the centre, each seeing
-    every line from 4 m to 40 m ahead."""
+    every line from 4 m to 40 m ahead. ``wander(s) -> (n, 2)``: a bias that changes along
+    the road (a receiver's as it drives), added to the offset of what each frame at station
+    ``s`` saw and of the path there."""
+    extra = wander if wander is not None else (lambda s: np.zeros((len(s), 2)))
     s_all = np.arange(0.0, 400.0, 0.5)
     xy, n = centre(s_all)
     driven = (s_all >= s_range[0]) & (s_all <= s_range[1])
-    path = xy[driven] - 1.6 * n[driven] + np.asarray(offset_en)
+    path = xy[driven] - 1.6 * n[driven] + np.asarray(offset_en) + extra(s_all[driven])
     path = np.column_stack([path, np.zeros(len(path))])
     lanes = []
     for k, s_car in enumerate(np.arange(s_range[0], s_range[1], 5.0)):
         seen = (s_all >= s_car + 4.0) & (s_all <= s_car + 40.0)
         for t, cat in lines:
             pts = xy[seen][::4] + t * n[seen][::4] + np.asarray(offset_en)
+            pts = pts + extra(np.array([s_car]))  # the receiver's error when the frame was seen
             pts = pts + rng.normal(0.0, noise_m, pts.shape)
             pts3 = np.column_stack([pts, np.full(len(pts), 1.0)])
             lanes.append(FrameLane(pts3, cat, 0.9, k))

@@ -9,8 +9,9 @@ the true lines (``benchmarks/map_scoring.py``) after 1, 2, 5, 10 and 20 traversa
     python benchmarks/fusion_quality.py [--json] [--scatter-m X] [--untracked] [--repeats N]
 
 ``--scatter-m`` sets the detector's lateral scatter (default: the fitted one), e.g. 0.2 for
-the perception issue's target. ``--repeats`` draws the detections and receivers anew N times
-(other noise seeds, the same drives) and reports the median of each score.
+the perception issue's target. ``--repeats`` draws the detections and the receivers' errors
+anew N times (the same drives and receivers) and reports the median of each score: with five
+receivers on one street, where the map sits is mostly the chance of their biases' mean.
 """
 
 from __future__ import annotations
@@ -42,11 +43,13 @@ KEYS = ("traversals", "lateral_p50_m", "lateral_p90_m", "ap_0_5", "ap_1_0", "ap_
         "completeness_0_5", "correctness_0_5")  # fmt: skip
 
 
-def run_once(world, plans, noise: DetectorNoise, repeat: int, tracked: bool, cfg) -> list[dict]:
+def run_once(world, plans, noise: DetectorNoise, repeat: int, args, cfg) -> list[dict]:
     vehicles = sorted({p.vehicle.device_id for p in plans})
     travs = [
         simulated_traversal(world, p, noise, seed=10_000 * repeat + k,
-                            contributor=vehicles.index(p.vehicle.device_id) + 1, tracked=tracked)[0]
+                            contributor=vehicles.index(p.vehicle.device_id) + 1,
+                            tracked=not args.untracked, true_poses=args.true_poses,
+                            gps_draw=repeat)[0]
         for k, p in enumerate(plans)
     ]  # fmt: skip
     lines = {t.segment_id: traversal_lines(t, cfg) for t in travs}
@@ -68,6 +71,11 @@ def main() -> int:
     ap.add_argument("--scatter-m", type=float, default=None, help="the detector's lateral scatter")
     ap.add_argument("--noise", type=Path, default=NOISE_FILE, help="the fitted noise model")
     ap.add_argument("--untracked", action="store_true", help="fuse without the lane tracking")
+    ap.add_argument(
+        "--true-poses",
+        action="store_true",
+        help="place the detections at the true poses (no GPS error: fusion's ceiling)",
+    )
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument(
         "--knot-m",
@@ -91,7 +99,7 @@ def main() -> int:
     cfg = FusionConfig(
         knot_m=args.knot_m, knot_step_m=args.knot_step_m, pairwise=not args.no_pairwise
     )
-    runs = [run_once(world, plans, noise, r, not args.untracked, cfg) for r in range(args.repeats)]
+    runs = [run_once(world, plans, noise, r, args, cfg) for r in range(args.repeats)]
     rows = [
         {k: (n if k == "traversals" else float(np.median([run[i][k] for run in runs])))
          for k in KEYS}

@@ -7,7 +7,7 @@ them (``fusion.lane_tracking``). Shared by ``fusion_quality.py`` and ``map_scale
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,8 +33,11 @@ class DriveTruth:
     placed_path: np.ndarray  # (F, 3) where the worker's placement put them
 
 
-def receiver_track(world: World, plan: SegmentPlan) -> GpsTrack:
-    """The segment's GPS fixes as the service reads them from its upload."""
+def receiver_track(world: World, plan: SegmentPlan, draw: int = 0) -> GpsTrack:
+    """The segment's GPS fixes as the service reads them from its upload; ``draw`` > 0: the
+    same receiver on the same drive with its bias, noise and outliers drawn anew."""
+    if draw:
+        plan = replace(plan, noise_seed=plan.noise_seed + 7919 * draw)
     g = segment_gps(world, plan)
     return GpsTrack(g.time, g.lat, g.lon, g.alt, g.speed_mps, g.heading_deg)
 
@@ -63,16 +66,17 @@ def simulated_traversal(
     contributor: int = 1,
     tracked: bool = True,
     true_poses: bool = False,
+    gps_draw: int = 0,
 ) -> tuple[Traversal, DriveTruth]:
     """One segment's traversal as fusion receives it, in ``world.enu`` (each vehicle its own
     contributor in the benchmarks); ``true_poses``: placed at the simulator's poses instead
-    (what fusion could do with perfect positioning)."""
+    (what fusion could do with perfect positioning); ``gps_draw``: see ``receiver_track``."""
     duration = float(plan.times[-1])
     t = np.arange(0.0, duration + 1e-9, 1.0 / DETECTED_FPS)
     traj = plan.trajectory
     detector = SimulatedDetector(world, noise, traj.direction, seed)
     seen = [detector.frame(traj.T_enu_from_ego(ti), traj.station_at(ti)) for ti in t]
-    track = receiver_track(world, plan)
+    track = receiver_track(world, plan, gps_draw)
     placed = place_on_gps(t, gps_odometry(t, track), track)
 
     def to_world(points_seg_enu: np.ndarray) -> np.ndarray:

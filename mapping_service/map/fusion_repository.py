@@ -130,17 +130,51 @@ def lanes_of(session: Session, segment_ids: list[str]) -> list[int]:
     )
 
 
+def lane_geometries(session: Session, segment_ids: list[str]) -> list[tuple[int, str]]:
+    """``(id, coordinates)`` of the map lanes any of the segments went into, by id."""
+    ids = lanes_of(session, segment_ids)
+    if not ids:
+        return []
+    rows = session.execute(
+        select(MapLane.id, MapLane.coordinates).where(MapLane.id.in_(ids)).order_by(MapLane.id)
+    )
+    return [(int(i), c) for i, c in rows.all()]
+
+
+#: What a fused lane says; a kept lane whose values all stay keeps its ``updated_at``.
+_FUSED = ("category", "n_observations", "n_detections", "n_contributors", "n_devices",
+          "sigma_m", "confidence", "first_seen", "last_seen", "published", "coordinates",
+          "min_lon", "min_lat", "max_lon", "max_lat")  # fmt: skip
+
+
 def replace_lanes(
-    session: Session, segment_ids: list[str], lanes: list[tuple[MapLane, list[str]]]
+    session: Session,
+    segment_ids: list[str],
+    lanes: list[tuple[MapLane, list[str]]],
+    keep: dict[int, int] | None = None,
 ) -> int:
     """The map lanes made from any of ``segment_ids`` give way to ``lanes`` (each with the
-    segments it came from); returns how many lanes went."""
+    segments it came from). ``keep`` maps a new lane's index to the old lane it continues
+    (``fusion.lane_identity``): that row is updated in place and keeps its id, its
+    ``updated_at`` moving only where a value changed. Returns how many lanes went."""
     old = lanes_of(session, segment_ids)
+    kept = {j: i for j, i in (keep or {}).items() if i in set(old)}
+    gone = sorted(set(old) - set(kept.values()))
     if old:
         session.execute(delete(MapLaneSource).where(MapLaneSource.map_lane_id.in_(old)))
-        session.execute(delete(MapLane).where(MapLane.id.in_(old)))
-    for lane, sources in lanes:
-        session.add(lane)
-        session.flush()
-        session.add_all(MapLaneSource(map_lane_id=lane.id, segment_id=s) for s in sources)
-    return len(old)
+    if gone:
+        session.execute(delete(MapLane).where(MapLane.id.in_(gone)))
+    for j, (lane, sources) in enumerate(lanes):
+        if j in kept:
+            row = session.get(MapLane, kept[j])
+            if any(getattr(row, k) != getattr(lane, k) for k in _FUSED):
+                for k in _FUSED:
+                    setattr(row, k, getattr(lane, k))
+                row.updated_at = lane.updated_at
+            lane_id = row.id
+        else:
+            session.add(lane)
+            session.flush()
+            lane_id = lane.id
+        session.add_all(MapLaneSource(map_lane_id=lane_id, segment_id=s) for s in sources)
+    return len(gone)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from sqlalchemy.orm import Session
 
 from fusion.fuse import fuse
+from fusion.lane_identity import successors
 from fusion.traversal_lines import traversal_lines
 from fusion.types import FusionConfig, Traversal, TraversalLine
 from geometry.geodesy import LocalENU
@@ -90,6 +91,15 @@ def _compute(area: _Area, settings: Settings):
     return new_rows, lanes
 
 
+def _identities(old: list[tuple[int, str]], lanes, enu: LocalENU | None) -> dict[int, int]:
+    """New lane index -> the id of the old lane of the area it continues."""
+    if not old or not lanes or enu is None:
+        return {}
+    before = [rows.to_enu(enu, coords) for _, coords in old]
+    after = [rows.to_enu(enu, lane.coordinates) for lane, _ in lanes]
+    return {j: old[i][0] for j, i in enumerate(successors(before, after)) if i is not None}
+
+
 def refuse(ctx: WorkerContext, segment_id: str, statuses: tuple[str, ...], finish=None) -> int:
     """Fuses the area of a segment in one of ``statuses`` again: read in one short
     transaction, computed outside any (SQLite's write lock is not held while it runs),
@@ -111,7 +121,8 @@ def refuse(ctx: WorkerContext, segment_id: str, statuses: tuple[str, ...], finis
             if _key(fusion_repo.component(s, [seg], [Status.MAPPED])) != area.key:
                 continue  # a neighbour was fused or changed meanwhile: read again
             fusion_repo.store_traversal_lines(s, new_rows)
-            fusion_repo.replace_lanes(s, area.ids, lanes)
+            keep = _identities(fusion_repo.lane_geometries(s, area.ids), lanes, area.enu)
+            fusion_repo.replace_lanes(s, area.ids, lanes, keep)
             if finish is not None:
                 finish(s, seg)
         log.info("fused an area of %d segments into %d lanes", len(area.ids), len(lanes))

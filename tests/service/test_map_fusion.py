@@ -97,7 +97,9 @@ def test_the_map_is_the_same_in_any_order_and_published_after_three(service):
         maps.append(published(service))
     a, b = ([np.array(f["geometry"]["coordinates"]) for f in m] for m in maps)
     assert len(a) == len(b) == 7
-    key = lambda c: (round(c[0][0], 4), round(c[0][1], 4))  # noqa: E731
+    # Paired by where they start (lanes keep the ids of the first fusion that made them, so
+    # the two orders list them differently; rounded keys would tie lanes metres apart).
+    key = lambda c: (c[0][0], c[0][1])  # noqa: E731
     for ca, cb in zip(sorted(a, key=key), sorted(b, key=key)):
         assert ca.shape == cb.shape
         east = np.abs(ca[:, 0] - cb[:, 0]) * 111_320 * np.cos(np.radians(52.0))
@@ -181,3 +183,27 @@ def test_fusion_reads_again_when_its_area_changes_while_it_computes(service, mon
     with service.sessions() as s:
         sources = s.execute(text("SELECT DISTINCT segment_id FROM map_lane_sources")).scalars()
         assert sorted(sources) == [a, b]
+
+
+def _lane_rows(service) -> list[tuple[int, str, str]]:
+    with service.sessions() as s:
+        rows = s.execute(text("SELECT id, coordinates, updated_at FROM map_lanes ORDER BY id"))
+        return [(int(i), c, str(u)) for i, c, u in rows.all()]
+
+
+def test_a_lane_keeps_its_id_when_its_area_is_fused_again(service):
+    me = contributor(service, service.key)
+    travs = fleet(4, devices=2, seed=4)
+    for t in travs[:3]:
+        run_fusion(service.ctx, put(service, t, me))
+    before = _lane_rows(service)
+    assert len(before) == 7
+    # Fused again with nothing new: the same lanes, the same ids, nothing marked changed.
+    assert refuse_from(service.ctx, travs[0].segment_id) == 7
+    assert _lane_rows(service) == before
+    # A fourth traversal moves every lane a little: each keeps its id, and says it changed.
+    run_fusion(service.ctx, put(service, travs[3], me))
+    after = _lane_rows(service)
+    assert [r[0] for r in after] == [r[0] for r in before]
+    assert all(a[1] != b[1] and a[2] >= b[2] for a, b in zip(after, before))
+    assert {f["properties"]["n_observations"] for f in published(service)} == {4}

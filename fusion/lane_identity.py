@@ -1,0 +1,53 @@
+"""Which lane of a map fused afresh is which lane of the map before: a lane keeps its identity
+while it moves a little (a new traversal refines it, a receiver's offset is re-estimated),
+so that readers paging the map, and anyone who stored a lane's id, see the same lane."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geometry.polyline import point_to_polyline_distance, resample_by_arc_length
+
+#: A new lane continues an old one where at least this share of the shorter one's length
+#: lies within ``NEAR_M`` of the other.
+MIN_SHARED = 0.5
+NEAR_M = 1.0
+SAMPLE_M = 1.0
+
+
+def _shared(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """The share of the shorter line's samples within ``NEAR_M`` of the other, and their
+    median distance."""
+    pa, pb = resample_by_arc_length(a[:, :2], SAMPLE_M), resample_by_arc_length(b[:, :2], SAMPLE_M)
+    short, other = (pa, pb) if len(pa) <= len(pb) else (pb, pa)
+    if len(short) < 2 or len(other) < 2:
+        return 0.0, np.inf
+    d = point_to_polyline_distance(short, other)
+    near = d <= NEAR_M
+    return float(near.mean()), float(np.median(d[near])) if near.any() else np.inf
+
+
+def successors(old: list[np.ndarray], new: list[np.ndarray]) -> list[int | None]:
+    """For each new lane (ENU points), the index of the old lane it continues, or None; each
+    old lane is continued by one new lane at most (the pairs sharing most road first)."""
+    if not old or not new:
+        return [None] * len(new)
+    boxes_old = np.array([[*o[:, :2].min(0), *o[:, :2].max(0)] for o in old])
+    candidates = []
+    for j, n in enumerate(new):
+        lo, hi = n[:, :2].min(0) - NEAR_M, n[:, :2].max(0) + NEAR_M
+        near = np.flatnonzero(
+            (boxes_old[:, 0] <= hi[0]) & (boxes_old[:, 2] >= lo[0])
+            & (boxes_old[:, 1] <= hi[1]) & (boxes_old[:, 3] >= lo[1])
+        )  # fmt: skip
+        for i in near:
+            share, dist = _shared(old[i], n)
+            if share >= MIN_SHARED:
+                candidates.append((-share, dist, int(i), j))
+    out: list[int | None] = [None] * len(new)
+    taken: set[int] = set()
+    for _, _, i, j in sorted(candidates):
+        if out[j] is None and i not in taken:
+            out[j] = i
+            taken.add(i)
+    return out

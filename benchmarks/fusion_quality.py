@@ -7,6 +7,7 @@ worker does (``benchmarks/fusion_traversals.py``), fused by ``fusion.fuse`` and 
 the true lines (``benchmarks/map_scoring.py``) after 1, 2, 5, 10 and 20 traversals.
 
     python benchmarks/fusion_quality.py [--json] [--scatter-m X] [--untracked] [--repeats N]
+        [--knot-m M] [--no-pairwise] [--true-poses] [--plot PNG]
 
 ``--scatter-m`` sets the detector's lateral scatter (default: the fitted one), e.g. 0.2 for
 the perception issue's target. ``--repeats`` draws the detections and the receivers' errors
@@ -29,11 +30,13 @@ import numpy as np  # noqa: E402
 
 from benchmarks.detector_noise import OUT as NOISE_FILE  # noqa: E402
 from benchmarks.fusion_traversals import simulated_traversal, true_lines  # noqa: E402
+from benchmarks.map_quality_plot import draw_curves  # noqa: E402
 from benchmarks.map_quality_world import REQUEST  # noqa: E402
 from benchmarks.map_scoring import Stretch, score  # noqa: E402
 from fusion.fuse import fuse  # noqa: E402
 from fusion.traversal_lines import traversal_lines  # noqa: E402
 from fusion.types import FusionConfig  # noqa: E402
+from geometry.polyline import point_to_polyline_distance  # noqa: E402
 from sim.detector_model import DetectorNoise  # noqa: E402
 from sim.recorder import plan_segments  # noqa: E402
 from sim.world import generate_world  # noqa: E402
@@ -65,6 +68,31 @@ def run_once(world, plans, noise: DetectorNoise, repeat: int, args, cfg) -> list
     return rows
 
 
+def change_rows(world, plans, noise: DetectorNoise, cfg: FusionConfig) -> list[dict]:
+    """The street's first dashed line right of the centre repainted away after the first 10
+    traversals: after each of the next 6 (all missing it), is it still served?"""
+    vehicles = sorted({p.vehicle.device_id for p in plans})
+    line = world.section.lines()[len(world.section.lines()) // 2 + 1]
+    truth = true_lines(world)[len(world.section.lines()) // 2 + 1][:, :2]
+    gone = frozenset({line.line_id})
+    travs = [
+        simulated_traversal(world, p, noise, seed=k, removed=gone if k >= 10 else frozenset(),
+                            contributor=vehicles.index(p.vehicle.device_id) + 1)[0]
+        for k, p in enumerate(plans[:16])
+    ]  # fmt: skip
+    lines = {t.segment_id: traversal_lines(t, cfg) for t in travs}
+    rows = []
+    for n in range(10, 17):
+        result = fuse(travs[:n], cfg, lines={t.segment_id: lines[t.segment_id] for t in travs[:n]})
+        on = [ln for ln in result.lanes
+              if np.median(point_to_polyline_distance(ln.points[:, :2], truth)) < 0.75]  # fmt: skip
+        missed = max((ln.missed_since_seen for ln in on), default=0)
+        served = sum(not ln.retired for ln in on)
+        rows.append({"missed_by": n - 10, "lanes_on_it": len(on), "served": served,
+                     "missed_since_seen": missed})  # fmt: skip
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON list instead")
@@ -77,6 +105,12 @@ def main() -> int:
         help="place the detections at the true poses (no GPS error: fusion's ceiling)",
     )
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--plot", type=Path, default=None, help="draw the curves into this PNG")
+    ap.add_argument(
+        "--change",
+        action="store_true",
+        help="instead: a line repainted away, and when it leaves the map",
+    )
     ap.add_argument(
         "--knot-m",
         type=float,
@@ -99,12 +133,21 @@ def main() -> int:
     cfg = FusionConfig(
         knot_m=args.knot_m, knot_step_m=args.knot_step_m, pairwise=not args.no_pairwise
     )
+    if args.change:
+        print("| traversals that missed it | fused lanes on the removed line | served "
+              "| their misses since last seen |\n|---|---|---|---|")  # fmt: skip
+        for r in change_rows(world, plans, noise, cfg):
+            print(f"| {r['missed_by']} | {r['lanes_on_it']} | {r['served']} "
+                  f"| {r['missed_since_seen']} |")  # fmt: skip
+        return 0
     runs = [run_once(world, plans, noise, r, args, cfg) for r in range(args.repeats)]
     rows = [
         {k: (n if k == "traversals" else float(np.median([run[i][k] for run in runs])))
          for k in KEYS}
         for i, n in enumerate(CHECKPOINTS)
     ]  # fmt: skip
+    if args.plot is not None:
+        draw_curves(rows, args.plot)
     if args.json:
         print(json.dumps(rows))
         return 0

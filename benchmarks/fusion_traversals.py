@@ -67,14 +67,16 @@ def simulated_traversal(
     tracked: bool = True,
     true_poses: bool = False,
     gps_draw: int = 0,
+    removed: frozenset[int] = frozenset(),
 ) -> tuple[Traversal, DriveTruth]:
     """One segment's traversal as fusion receives it, in ``world.enu`` (each vehicle its own
     contributor in the benchmarks); ``true_poses``: placed at the simulator's poses instead
-    (what fusion could do with perfect positioning); ``gps_draw``: see ``receiver_track``."""
+    (what fusion could do with perfect positioning); ``gps_draw``: see ``receiver_track``;
+    ``removed``: lines repainted away before this drive (``sim.detector_model``)."""
     duration = float(plan.times[-1])
     t = np.arange(0.0, duration + 1e-9, 1.0 / DETECTED_FPS)
     traj = plan.trajectory
-    detector = SimulatedDetector(world, noise, traj.direction, seed)
+    detector = SimulatedDetector(world, noise, traj.direction, seed, removed)
     seen = [detector.frame(traj.T_enu_from_ego(ti), traj.station_at(ti)) for ti in t]
     track = receiver_track(world, plan, gps_draw)
     placed = place_on_gps(t, gps_odometry(t, track), track)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusion.change import missed_since_seen, paths
 from fusion.line_match import StationMean, matches, station_mean
 from fusion.offsets import MapPoints, local_gauge, search_offset
 from fusion.pose_graph import relative_offsets, solve_offsets
@@ -211,11 +212,12 @@ def fuse(
     map_lines = _associate(order, lines, offsets, cfg, prior=_shared(map_lines))
     _settle(order, lines, offsets, map_lines, cfg, cfg.rounds)
     map_lines = _merge_duplicates(map_lines, offsets, cfg)
-    lanes = [lane for m in map_lines for lane in _summaries(m, offsets, cfg)]
+    trees = paths(order)
+    lanes = [lane for m in map_lines for lane in _summaries(m, offsets, cfg, order, trees)]
     return FusionResult(lanes, {k: c.mean() for k, c in offsets.items()})
 
 
-def _summaries(m: _MapLine, offsets, cfg: FusionConfig) -> list[FusedLane]:
+def _summaries(m: _MapLine, offsets, cfg: FusionConfig, order, trees) -> list[FusedLane]:
     out = []
     for piece in m.pieces:
         frame = StationFrame(piece.points)
@@ -232,6 +234,8 @@ def _summaries(m: _MapLine, offsets, cfg: FusionConfig) -> list[FusedLane]:
             votes[ln.category] += t.weight * len(ln.points)
         n = len(trav)
         spread = piece.spread[np.isfinite(piece.spread)]
+        last = max(t.seen_at for t in trav.values())
+        missed = missed_since_seen(piece.points, set(trav), last, order, trees, cfg)
         out.append(
             FusedLane(
                 points=piece.points,
@@ -243,8 +247,10 @@ def _summaries(m: _MapLine, offsets, cfg: FusionConfig) -> list[FusedLane]:
                 sigma_m=float(np.median(spread)) if len(spread) else float("nan"),
                 confidence=float(np.mean([ln.confidence for _, ln in near])) * n / (n + 1),
                 first_seen=min(t.seen_at for t in trav.values()),
-                last_seen=max(t.seen_at for t in trav.values()),
+                last_seen=last,
                 segment_ids=tuple(sorted(trav)),
+                missed_since_seen=missed,
+                retired=missed >= cfg.retire_after,
             )
         )
     return out

@@ -44,6 +44,11 @@ class FusionConfig:
     min_detections: int = 6
     #: Alternations of offsets and lane means.
     rounds: int = 4
+    #: A lane that this many traversals drove past since it was last seen, none of them
+    #: seeing it, is retired (repainted, removed): kept, no longer served.
+    retire_after: int = 3
+    #: A traversal drove past a lane where its path came this close (m) to most of it.
+    passing_m: float = 15.0
 
 
 @dataclass(frozen=True)
@@ -96,6 +101,9 @@ class FusedLane:
     first_seen: datetime
     last_seen: datetime
     segment_ids: tuple[str, ...]
+    #: Traversals that drove past it after it was last seen, none of them seeing it.
+    missed_since_seen: int = 0
+    retired: bool = False
 
 
 @dataclass

@@ -84,10 +84,19 @@ class SimulatedDetector:
     """The noise model run over one traversal's frames in order (the offsets' wander is a
     state carried from frame to frame)."""
 
-    def __init__(self, world: World, noise: DetectorNoise, direction: int, seed: int):
+    def __init__(
+        self,
+        world: World,
+        noise: DetectorNoise,
+        direction: int,
+        seed: int,
+        removed: frozenset[int] = frozenset(),
+    ):
+        """``removed``: ids of lines repainted away since the world was made (the world
+        changed between traversals): they are no longer there to be seen."""
         self.world, self.noise, self.direction = world, noise, direction
         self.rng = np.random.default_rng(seed)
-        self.lines = world.section.lines()
+        self.lines = [ln for ln in world.section.lines() if ln.line_id not in removed]
         self.categories = sorted({category_seen_from(ln.category, direction) for ln in self.lines})
         self.offset: dict[int, float] = {}
 

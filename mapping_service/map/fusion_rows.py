@@ -106,6 +106,7 @@ def map_lane(lane: FusedLane, enu: LocalENU, settings: Settings) -> MapLane:
     published = (
         lane.n_observations >= settings.publish_min_traversals
         and lane.n_devices >= settings.publish_min_devices
+        and not lane.retired  # repainted or removed: kept, no longer served
     )
     return MapLane(
         category=lane.category,

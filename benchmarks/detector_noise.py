@@ -9,7 +9,9 @@ detection nearest it (least total mean lateral distance, within OpenLane's 1.5 m
 pair's lateral difference along the range is fitted by an offset and a slope. Printed and
 written: the offsets' robust std and outlier share, their correlation between one line's
 consecutive detected frames, the slopes' std, the jitter left per point, the share of true
-lines missed, false lines a frame and the share of matches with another category.
+lines missed; false lines a frame, how often one is there again in the next frame and how far
+from the nearest true line it lies; the share of matches taken for a kerb where there is paint
+or the other way round, and of the rest with another category.
 """
 
 from __future__ import annotations
@@ -27,13 +29,15 @@ from scipy.optimize import linear_sum_assignment  # noqa: E402
 
 from benchmarks.lanes import DATA, held_out_segments  # noqa: E402
 from geometry.camera_file import camera_from_json  # noqa: E402
-from geometry.openlane import lane_to_ego  # noqa: E402
+from geometry.openlane import KERB_CATEGORIES, lane_to_ego  # noqa: E402
 from geometry.polyline import resample_at_y  # noqa: E402
 from model.inference import DEFAULT_LANES_CHECKPOINT, NetworkLaneDetector, read_frames  # noqa: E402
 from sim.detector_model import DetectorNoise  # noqa: E402
 
 OUT = Path(__file__).with_name("detector_noise.json")
 MATCH_M = 1.5
+FALSE_AT_M = 10.0  # where a false line's place is read (m ahead)
+PERSIST_M = 0.75  # a false line in the next detected frame this close is the same one
 MIN_SAMPLES = 5
 DETECTED_FPS = 2.0  # the lane worker's rate
 
@@ -59,22 +63,42 @@ def _sampled(points: np.ndarray, ys: np.ndarray) -> np.ndarray:
     return np.where(r.visible, r.x, np.nan)
 
 
+def _family(category: int) -> bool:
+    return category in KERB_CATEGORIES
+
+
+def _x_at(x: np.ndarray, ys: np.ndarray, y: float) -> float:
+    """x at the sample nearest ``y`` that the lane has."""
+    ok = np.flatnonzero(np.isfinite(x))
+    return float(x[ok[np.argmin(np.abs(ys[ok] - y))]])
+
+
 def frame_matches(truth, detected, ys: np.ndarray):
-    """Per matched (true, detected) pair: (track id, offset, slope, jitter, same category);
-    also the true lines in range and the detections left unmatched."""
+    """Per matched (true, detected) pair: (track id, offset, slope, jitter, same category,
+    same family (kerb or paint)); the true lines in range; and each unmatched detection's
+    x at ``FALSE_AT_M`` ahead with its distance there to the nearest true line."""
     gx = [(tid, cat, _sampled(p, ys)) for tid, cat, p in truth]
     gx = [g for g in gx if np.isfinite(g[2]).sum() >= MIN_SAMPLES]
     dx = [(d.category, _sampled(d.points, ys)) for d in detected]
     dx = [d for d in dx if np.isfinite(d[1]).sum() >= 2]
+    true_x = [_x_at(g, ys, FALSE_AT_M) for _, _, g in gx]
+
+    def unmatched(js) -> list[tuple[float, float]]:
+        out = []
+        for j in js:
+            x = _x_at(dx[j][1], ys, FALSE_AT_M)
+            out.append((x, min((abs(x - t) for t in true_x), default=np.inf)))
+        return out
+
     if not gx or not dx:
-        return [], len(gx), len(dx)
+        return [], len(gx), unmatched(range(len(dx)))
     cost = np.full((len(gx), len(dx)), 1e6)
     for i, (_, _, g) in enumerate(gx):
         for j, (_, d) in enumerate(dx):
             both = np.isfinite(g) & np.isfinite(d)
             if both.sum() >= MIN_SAMPLES:
                 cost[i, j] = np.mean(np.abs(d[both] - g[both]))
-    pairs = []
+    pairs, used = [], set()
     for i, j in zip(*linear_sum_assignment(cost)):
         if cost[i, j] >= MATCH_M:
             continue
@@ -83,12 +107,27 @@ def frame_matches(truth, detected, ys: np.ndarray):
         y, r = ys[both] - ys[0], d[both] - g[both]
         slope, offset = np.polyfit(y, r, 1)
         jitter = float(np.std(r - (offset + slope * y)))
-        pairs.append((tid, float(offset), float(slope), jitter, dcat == cat))
-    return pairs, len(gx), len(dx) - len(pairs)
+        pairs.append((tid, float(offset), float(slope), jitter, dcat == cat,
+                      _family(dcat) == _family(cat)))  # fmt: skip
+        used.add(j)
+    return pairs, len(gx), unmatched(j for j in range(len(dx)) if j not in used)
+
+
+def _persistence(false: dict[tuple[str, int], list[tuple[float, float]]]) -> float:
+    """The share of false lines with a false line within ``PERSIST_M`` in the next frame."""
+    kept = total = 0
+    for (seg, f), now in false.items():
+        nxt = false.get((seg, f + 1))
+        if nxt is None:
+            continue
+        for x, _ in now:
+            total += 1
+            kept += any(abs(x - y) <= PERSIST_M for y, _ in nxt)
+    return kept / total if total else 0.0
 
 
 def fit(
-    records: list[dict], frames: int, truths: int, false: int, base: DetectorNoise
+    records: list[dict], frames: int, truths: int, false: dict, base: DetectorNoise
 ) -> DetectorNoise:
     a = np.array([r["offset"] for r in records])
     centre = np.median(a)
@@ -113,8 +152,17 @@ def fit(
         outlier_rate=round(float(1 - inlier.mean()), 4),
         outlier_m=MATCH_M,
         miss_rate=round(1 - len(records) / max(truths, 1), 4),
-        false_per_frame=round(false / max(frames, 1), 4),
-        category_error=round(1 - float(np.mean([r["same_category"] for r in records])), 4),
+        false_per_frame=round(sum(map(len, false.values())) / max(frames, 1), 4),
+        false_persist=round(_persistence(false), 4),
+        false_offset_m=round(
+            float(np.median([d for v in false.values() for _, d in v if np.isfinite(d)] or [2.0])),
+            4,
+        ),
+        family_error=round(1 - float(np.mean([r["same_family"] for r in records])), 4),
+        category_error=round(
+            1 - float(np.mean([r["same_category"] for r in records if r["same_family"]] or [1.0])),
+            4,
+        ),
         near_m=base.near_m,
         far_m=base.far_m,
     )
@@ -130,21 +178,23 @@ def main() -> int:
     base = DetectorNoise()
     ys = np.arange(base.near_m, base.far_m + 0.5, 1.0)
     detector = NetworkLaneDetector(Path(args.checkpoint))
-    records, frames, truths, false = [], 0, 0, 0
+    records, frames, truths, false = [], 0, 0, {}
     for folder in held_out_segments(Path(args.data), args.segments, 200):
         video, fps = read_frames(folder / "video.mp4")
         camera = camera_from_json(json.loads((folder / "calibration.json").read_text()))
         step = max(1, round(fps / DETECTED_FPS))
         for k, i in enumerate(range(0, len(video), step)):
             found = detector.detect(video[i], camera.K, camera.T_cam_from_ego)
-            pairs, n_true, n_false = frame_matches(
+            pairs, n_true, n_false = frame_matches(  # n_false: (x, distance) of each
                 _truth(folder / "lanes" / f"{i:06d}.json"), found, ys
             )
-            frames, truths, false = frames + 1, truths + n_true, false + n_false
-            for tid, offset, slope, jitter, same in pairs:
+            frames, truths = frames + 1, truths + n_true
+            false[(folder.name, k)] = n_false
+            for tid, offset, slope, jitter, same, family in pairs:
                 records.append(
                     {"segment": folder.name, "frame": k, "track": tid, "offset": offset,
-                     "slope": slope, "jitter": jitter, "same_category": same}
+                     "slope": slope, "jitter": jitter, "same_category": same,
+                     "same_family": family}
                 )  # fmt: skip
     model = fit(records, frames, truths, false, base)
     args.out.write_text(json.dumps({

@@ -1,12 +1,15 @@
 """Fusion of many traversals into one set of lane lines (pure: no database, ENU metres in and
-out). Each traversal's frames first become its own lines (``traversal_lines``). The map is
-then seeded traversal by traversal, longest first: each is shifted onto the map so far
-(``traversal_offsets``),
-its lines join the map line they run along or start new ones. Offsets and map lines are then
-alternately re-estimated (offsets centred on their local mean: ``local_gauge``), the lines
-re-associated once with the settled offsets, and lines that turned out to be one merged.
-Every order in the algorithm is set by the data (lengths, segment ids), never by arrival, so
-the same traversals give the same map."""
+out). Each traversal's frames first become its own lines (``traversal_lines``). The
+traversals are then placed against each other (``pose_graph``: every overlapping pair
+registered, all shifts solved at once, robustly), and the map is seeded traversal by
+traversal, longest first: its lines join the map line they run along or start new ones.
+Corrections and map lines are then alternately re-estimated: each traversal registered to
+the map along its own path (``registration``: a shift at knots every ``knot_m``), the
+corrections centred on the fleet's local mean (``local_gauge``), the lines averaged again;
+the lines are re-associated once with the settled corrections, lines that turned out to be
+one merged, and each lane says how many traversals drove past it unseeing since it was last
+seen (``change``). Every order in the algorithm is set by the data (lengths, segment ids),
+never by arrival, so the same traversals give the same map."""
 
 from __future__ import annotations
 

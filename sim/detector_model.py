@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from geometry.openlane import KERB_CATEGORIES
 from geometry.transforms import se3_inverse, transform_points
-from sim.cross_section import category_seen_from
+from sim.cross_section import LaneLine, category_seen_from
 from sim.lane_truth import line_points
 from sim.world import World
 
@@ -38,9 +39,15 @@ class DetectorNoise:
     outlier_m: float = 1.5
     #: Chance that a line in view is not detected in a frame.
     miss_rate: float = 0.3
-    #: Lines detected where there is none, a frame (Poisson mean).
+    #: Lines detected where there is none, a frame (mean), and the chance that one is there
+    #: again in the next frame (a shadow, a crack, a kerb taken for paint: fixed in the
+    #: world); each lies about ``false_offset_m`` from the true line beside it.
     false_per_frame: float = 0.5
-    #: Chance that a detected line is given another category than its own.
+    false_persist: float = 0.3
+    false_offset_m: float = 1.5
+    #: Chance that a detected line is taken for a kerb where it is paint or the other way
+    #: round, and that it is otherwise given another category of its own kind.
+    family_error: float = 0.05
     category_error: float = 0.3
     #: The detected range ahead (m).
     near_m: float = 3.0
@@ -99,6 +106,8 @@ class SimulatedDetector:
         self.lines = [ln for ln in world.section.lines() if ln.line_id not in removed]
         self.categories = sorted({category_seen_from(ln.category, direction) for ln in self.lines})
         self.offset: dict[int, float] = {}
+        self.ghosts: list[LaneLine] = []  # the false lines of the frame before
+        self.born = 0
 
     def _wander(self, line_id: int) -> float:
         n, rng = self.noise, self.rng
@@ -115,11 +124,13 @@ class SimulatedDetector:
         s = np.arange(max(lo, 0.0), min(hi, self.world.centreline.length), 1.0)
         T_ego_from_enu = se3_inverse(T_enu_from_ego)
         out = []
-        for line in self.lines:
+        self._renew_ghosts()
+        for line in self.lines + self.ghosts:
             offset = self._wander(line.line_id)  # wanders whether or not it is seen
             pts = transform_points(T_ego_from_enu, line_points(self.world, line, s))
             pts = pts[(pts[:, 1] >= n.near_m) & (pts[:, 1] <= n.far_m)]
-            if len(pts) < 5 or rng.random() < n.miss_rate:
+            ghost = line.line_id < 0
+            if len(pts) < 5 or (not ghost and rng.random() < n.miss_rate):
                 continue
             if rng.random() < n.outlier_rate:
                 offset = rng.uniform(-n.outlier_m, n.outlier_m)
@@ -127,20 +138,31 @@ class SimulatedDetector:
             ahead = pts[:, 1] - n.near_m
             pts[:, 0] += offset + rng.normal(0.0, n.slope_sigma) * ahead
             pts[:, 0] += rng.normal(0.0, n.point_sigma_m, len(pts))
-            category = category_seen_from(line.category, d)
-            if rng.random() < n.category_error and len(self.categories) > 1:
-                category = int(rng.choice([c for c in self.categories if c != category]))
-            out.append(SimulatedLane(pts, category, float(rng.uniform(0.5, 0.95)), line.line_id))
-        for _ in range(rng.poisson(n.false_per_frame)):
-            out.append(self._false_lane())
+            category = self._category(category_seen_from(line.category, d))
+            score = float(rng.uniform(0.3, 0.7) if ghost else rng.uniform(0.5, 0.95))
+            out.append(SimulatedLane(pts, category, score, -1 if ghost else line.line_id))
         return out
 
-    def _false_lane(self) -> SimulatedLane:
+    def _renew_ghosts(self) -> None:
+        """False lines: each of the last frame's stays with ``false_persist``, new ones come
+        so that a frame has ``false_per_frame`` of them on average, each a true line's copy
+        ``false_offset_m`` (0.5 to 1.5 times) to one side of it."""
         n, rng = self.noise, self.rng
-        length = rng.uniform(10.0, 30.0)
-        y = np.arange(n.near_m, min(n.near_m + length, n.far_m), 1.0)
-        x = rng.uniform(-8.0, 8.0) + np.tan(rng.normal(0.0, 0.05)) * (y - n.near_m)
-        pts = np.column_stack([x, y, np.zeros_like(y)])
-        return SimulatedLane(
-            pts, int(rng.choice(self.categories)), float(rng.uniform(0.3, 0.7)), -1
-        )
+        kept = [g for g in self.ghosts if rng.random() < n.false_persist]
+        for _ in range(rng.poisson(n.false_per_frame * (1.0 - n.false_persist))):
+            base = self.lines[int(rng.integers(len(self.lines)))]
+            side = rng.choice([-1.0, 1.0]) * n.false_offset_m * rng.uniform(0.5, 1.5)
+            self.born += 1
+            kept.append(replace(base, t=base.t + side, line_id=-self.born))
+        self.ghosts = kept
+
+    def _category(self, true: int) -> int:
+        """The category the detector gives a line of category ``true``."""
+        rng, kerb = self.rng, lambda c: c in KERB_CATEGORIES
+        if rng.random() < self.noise.family_error:
+            other = [c for c in self.categories if kerb(c) != kerb(true)]
+            return int(rng.choice(other)) if other else true
+        if rng.random() < self.noise.category_error:
+            same = [c for c in self.categories if kerb(c) == kerb(true) and c != true]
+            return int(rng.choice(same)) if same else true
+        return true

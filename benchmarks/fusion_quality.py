@@ -65,6 +65,20 @@ def run_once(world, plans, noise: DetectorNoise, repeat: int, args, cfg) -> list
         pred = [ln.points[:, :2] for ln in result.lanes]
         rows.append({"traversals": n, **score(truth, pred, [ln.confidence for ln in result.lanes],
                                               stretch)})  # fmt: skip
+    # The last map as the service serves it: lanes seen by 3 traversals from 2 devices.
+    served = [ln for ln in result.lanes if ln.n_observations >= 3 and ln.n_devices >= 2
+              and not ln.retired]  # fmt: skip
+    rows.append(
+        {
+            "traversals": f"{n} (as served)",
+            **score(
+                truth,
+                [ln.points[:, :2] for ln in served],
+                [ln.confidence for ln in served],
+                stretch,
+            ),
+        }
+    )
     return rows
 
 
@@ -144,12 +158,13 @@ def main() -> int:
     rows = [
         {k: (n if k == "traversals" else float(np.median([run[i][k] for run in runs])))
          for k in KEYS}
-        for i, n in enumerate(CHECKPOINTS)
+        for i, n in enumerate([*CHECKPOINTS, f"{CHECKPOINTS[-1]} (as served)"])
     ]  # fmt: skip
+    curve = rows[: len(CHECKPOINTS)]
     if args.plot is not None:
-        draw_curves(rows, args.plot)
+        draw_curves(curve, args.plot)
     if args.json:
-        print(json.dumps(rows))
+        print(json.dumps(curve))
         return 0
     given = args.scatter_m is not None
     print("detector noise model", f"(lateral scatter set to {args.scatter_m:g} m)" if given

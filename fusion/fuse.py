@@ -36,6 +36,8 @@ from geometry.station_frame import StationFrame
 
 #: A traversal line's support is capped here, so that every traversal counts about once.
 SUPPORT_CAP = 2.0
+#: A traversal saw a lane (for ``change``) where its lines ran along this share of it.
+SEEN_SHARE = 0.5
 #: Map lines closer than this (m) along a common stretch are one line.
 DUPLICATE_M = 0.5
 
@@ -224,21 +226,30 @@ def _summaries(m: _MapLine, offsets, cfg: FusionConfig, order, trees) -> list[Fu
     out = []
     for piece in m.pieces:
         frame = StationFrame(piece.points)
-        near = [
-            (t, ln) for t, ln in m.members
-            if matches(frame, _shifted(ln, offsets[t.segment_id]), cfg.map_match_m,
-                       cfg.match_heading_deg, cfg.match_overlap_m)
+        found = [
+            (t, ln, matches(frame, _shifted(ln, offsets[t.segment_id]), cfg.map_match_m,
+                            cfg.match_heading_deg, cfg.match_overlap_m))
+            for t, ln in m.members
         ]  # fmt: skip
+        near = [(t, ln) for t, ln, o in found if o is not None]
         if not near:
             continue
         trav = {t.segment_id: t for t, _ in near}
+        # Seen, for change, by the traversals whose lines ran along half of it at least (a
+        # stray detection beside a line that is gone does not keep it).
+        along: Counter = Counter()
+        for t, _, o in found:
+            along[t.segment_id] += o.length_m if o is not None else 0.0
+        seen = {k for k, v in along.items() if v >= SEEN_SHARE * frame.length}
         votes: Counter = Counter()
         for t, ln in near:
             votes[ln.category] += t.weight * len(ln.points)
         n = len(trav)
         spread = piece.spread[np.isfinite(piece.spread)]
         last = max(t.seen_at for t in trav.values())
-        missed = missed_since_seen(piece.points, set(trav), last, order, trees, cfg)
+        first = min(t.seen_at for t in trav.values())
+        seen_last = max((trav[k].seen_at for k in seen), default=first)
+        missed = missed_since_seen(piece.points, seen, seen_last, order, trees, cfg)
         out.append(
             FusedLane(
                 points=piece.points,
@@ -249,7 +260,7 @@ def _summaries(m: _MapLine, offsets, cfg: FusionConfig, order, trees) -> list[Fu
                 n_devices=len({t.device_id for t in trav.values()}),
                 sigma_m=float(np.median(spread)) if len(spread) else float("nan"),
                 confidence=float(np.mean([ln.confidence for _, ln in near])) * n / (n + 1),
-                first_seen=min(t.seen_at for t in trav.values()),
+                first_seen=first,
                 last_seen=last,
                 segment_ids=tuple(sorted(trav)),
                 missed_since_seen=missed,

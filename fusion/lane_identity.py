@@ -6,7 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from geometry.polyline import point_to_polyline_distance, resample_by_arc_length
+from geometry.polyline import (
+    bounding_box,
+    boxes_near,
+    point_to_polyline_distance,
+    resample_by_arc_length,
+)
 
 #: A new lane continues an old one where at least this share of the shorter one's length
 #: lies within ``NEAR_M`` of the other.
@@ -32,15 +37,10 @@ def successors(old: list[np.ndarray], new: list[np.ndarray]) -> list[int | None]
     old lane is continued by one new lane at most (the pairs sharing most road first)."""
     if not old or not new:
         return [None] * len(new)
-    boxes_old = np.array([[*o[:, :2].min(0), *o[:, :2].max(0)] for o in old])
+    boxes_old = np.array([bounding_box(o) for o in old])
     candidates = []
     for j, n in enumerate(new):
-        lo, hi = n[:, :2].min(0) - NEAR_M, n[:, :2].max(0) + NEAR_M
-        near = np.flatnonzero(
-            (boxes_old[:, 0] <= hi[0]) & (boxes_old[:, 2] >= lo[0])
-            & (boxes_old[:, 1] <= hi[1]) & (boxes_old[:, 3] >= lo[1])
-        )  # fmt: skip
-        for i in near:
+        for i in boxes_near(bounding_box(n), boxes_old, NEAR_M):
             share, dist = _shared(old[i], n)
             if share >= MIN_SHARED:
                 candidates.append((-share, dist, int(i), j))

@@ -41,7 +41,7 @@ def relative_offsets(
     if len(present) < 2:
         return []
     boxes = np.array([bounding_box(own[i][0]) for i in present])
-    pairs = []
+    pairs, done = [], set()
     for a, i in enumerate(present):
         near = [present[b] for b in boxes_near(boxes[a], boxes, cfg.offset_search_m) if b != a]
         shared = []
@@ -49,8 +49,9 @@ def relative_offsets(
             dist, _ = maps[j].tree.query(own[i][0][::4], distance_upper_bound=cfg.offset_search_m)
             shared.append((float(np.isfinite(dist).mean()), j))
         for share, j in sorted(shared, reverse=True)[:NEIGHBOURS]:
-            if share < MIN_SHARED or (j < i and any(p[0] == j and p[1] == i for p in pairs)):
+            if share < MIN_SHARED or (j, i) in done:
                 continue
+            done.add((i, j))
             shift = search_offset(*own[i], maps[j], cfg)
             dist, _ = maps[j].tree.query(
                 own[i][0] + shift, distance_upper_bound=cfg.offset_inlier_m

@@ -142,8 +142,8 @@ def register(
         [sparse.diags(tt[1]), sparse.diags(tt[2])],
     ]
     along = sparse.bmat(blocks) / ALONG_SIGMA_M**2
-    if K == 1 or corr.anchor is None:
-        along = along * 0.0
+    if K == 1 or corr.anchor is None:  # a rigid shift: nothing to keep along the road
+        along = sparse.csr_matrix((2 * K, 2 * K))
     anchor = (corr.anchor if corr.anchor is not None else corr.shifts).T.reshape(-1)
     for _ in range(STEPS):
         x = corr.shifts.T.reshape(-1)  # all east shifts, then all north ones

@@ -49,6 +49,9 @@ class FusionConfig:
     retire_after: int = 3
     #: A traversal drove past a lane where its path came this close (m) to most of it.
     passing_m: float = 15.0
+    #: A map cell is fused from its most recent traversals, this many at most
+    #: (``fusion.cells.latest``).
+    cell_traversals: int = 30
 
 
 @dataclass(frozen=True)

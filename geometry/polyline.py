@@ -1,5 +1,6 @@
-"""Polylines: resampling by y (with visibility) and by arc length, distances between them and
-their bounding boxes. (Station coordinates along a line are ``geometry.station_frame``.)
+"""Polylines: resampling by y (with visibility) and by arc length, distances between them,
+their bounding boxes, their pieces outside circles and inside boxes. (Station coordinates
+along a line are ``geometry.station_frame``.)
 
 A polyline is an ``(N, D)`` array of points, D = 2 or 3, in order along the line.
 """
@@ -156,6 +157,45 @@ def pieces_outside_circles(
         if ok and start is None:
             start = i
         elif not ok and start is not None:
+            pieces.append(dense[start : i + 1])
+            start = None
+    return pieces
+
+
+def pieces_inside_box(points: np.ndarray, box) -> list[np.ndarray]:
+    """The parts of a polyline ``(n, D)`` (D ≥ 2, x, y first) inside the closed box ``(min x,
+    min y, max x, max y)``: cut where it crosses the box's edge (the crossing point,
+    interpolated in every coordinate, ends the piece), each piece of two points or more. Two
+    boxes that share an edge cut a line crossing it at the same point."""
+    p = np.asarray(points, dtype=float)
+    x0, y0, x1, y1 = (float(v) for v in box)
+
+    def inside(q: np.ndarray) -> np.ndarray:
+        return (q[:, 0] >= x0) & (q[:, 0] <= x1) & (q[:, 1] >= y0) & (q[:, 1] <= y1)
+
+    if len(p) < 2:
+        return []
+    if inside(p).all():
+        return [p]
+    a, d = p[:-1], np.diff(p, axis=0)
+    where, at = [], []
+    for k, edge in ((0, x0), (0, x1), (1, y0), (1, y1)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (edge - a[:, k]) / d[:, k]
+        ok = (t > 0) & (t < 1)
+        where.append(np.flatnonzero(ok))
+        at.append(t[ok])
+    seg, t = np.concatenate(where), np.concatenate(at)
+    # Every vertex and every crossing, in order along the line.
+    keys = np.concatenate([np.arange(len(p), dtype=float), seg + t])
+    dense = np.concatenate([p, a[seg] + t[:, None] * d[seg]])[np.argsort(keys, kind="stable")]
+    # A stretch between consecutive points is inside where its midpoint is.
+    ok = np.append(inside((dense[:-1] + dense[1:]) / 2), False)
+    pieces, start = [], None
+    for i, good in enumerate(ok):
+        if good and start is None:
+            start = i
+        elif not good and start is not None:
             pieces.append(dense[start : i + 1])
             start = None
     return pieces

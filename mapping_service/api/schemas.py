@@ -112,7 +112,7 @@ class DataDeleted(BaseModel):
     segments: int = Field(examples=[12], description="segments deleted")
     observations: int = Field(examples=[4210], description="lane observations deleted")
     map_lanes: int = Field(examples=[9], description="map lanes removed with them")
-    refusing: int = Field(examples=[2], description="areas being fused again without them")
+    refusing: int = Field(examples=[2], description="map cells being fused again without them")
 
 
 class Health(BaseModel):

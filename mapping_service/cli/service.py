@@ -257,7 +257,7 @@ def _forget(args: argparse.Namespace) -> int:
     done = delete_data(sessions, blob_store_for(settings), dispatcher, args.contributor_id)
     print(
         f"deleted {done.segments} segments, {done.observations} observations and "
-        f"{done.map_lanes} map lanes; {len(done.refuse_from)} areas queued to be fused again"
+        f"{done.map_lanes} map lanes; {len(done.refuse_from)} map cells queued to be fused again"
     )
     return 0
 
@@ -343,7 +343,7 @@ def add_service_commands(sub) -> None:
     people = sub.add_parser("contributors", help="contributors' data")
     people_sub = people.add_subparsers(dest="contributors_command", required=True)
     forget = people_sub.add_parser(
-        "forget", help="delete everything a contributor uploaded, and fuse their areas again"
+        "forget", help="delete everything a contributor uploaded, and fuse their map cells again"
     )
     forget.add_argument("contributor_id", type=int, help="as keys create printed it")
     forget.add_argument("--data-dir", **data_dir)

@@ -2,15 +2,18 @@
 GPS tracks, cameras, drawn frames and lane observations go, and so at once do the map lanes
 those went into; the segments stay as tombstones (status ``deleted``, nothing of the
 recording left). The map lanes are then rebuilt from everyone else's traversals by
-``map.refuse_area``, one task per overlapping area that is left."""
+``map.refuse_area``, one task per map cell they were in."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
+import numpy as np
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session, sessionmaker
 
+from fusion.cells import cells_near
 from mapping_service.core.blob_store import BlobStore
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import REFUSE_TASK
@@ -34,7 +37,7 @@ class Forgotten:
     segments: int
     observations: int
     map_lanes: int
-    #: One mapped segment per area to fuse again (send ``REFUSE_TASK`` for each, after commit).
+    #: The map cells to fuse again (send ``REFUSE_TASK`` for each, after commit).
     refuse_from: list[str]
     #: Their blobs, held by the deletion until ``finish`` removes those nothing else needs.
     blobs: list[str]
@@ -55,12 +58,14 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     session.execute(delete(DeviceCamera).where(DeviceCamera.contributor_id == contributor_id))
     if not ids:
         return Forgotten(0, 0, 0, [], [])
-    # Every mapped segment that overlaps theirs is in an area to fuse again (found by box, so
-    # a second deletion in the same area before the first is fused again still finds it).
-    neighbours = [
-        s for s in fusion_repo.component(session, segs, [Status.MAPPED]) if s.id not in set(ids)
-    ]
-    n_lanes = fusion_repo.replace_lanes(session, ids, [])
+    # The cells their lanes and drives were in are fused again from everyone else's.
+    lanes = fusion_repo.lanes_of(session, ids)
+    cells = set(fusion_repo.cells_of(session, lanes))
+    for s in segs:
+        if s.path:
+            path = np.asarray(json.loads(s.path), dtype=float).reshape(-1, 3)
+            cells |= {c.key for c in cells_near(path[:, 0], path[:, 1])}
+    n_lanes = fusion_repo.replace_lanes(session, lanes, [])
     n_obs = session.execute(delete(LaneObservation).where(LaneObservation.segment_id.in_(ids)))
     session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(ids)))
     session.execute(delete(Calibration).where(Calibration.segment_id.in_(ids)))
@@ -80,12 +85,7 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     # Held in this same transaction, so that a deletion cut off before its blobs went (the
     # process died, the store was away) leaves holds that the sweep finishes later.
     session.add_all(BlobHold(holder=forget_holder(contributor_id), blob_key=k) for k in blobs)
-    seeds, covered = [], set()
-    for n in sorted(neighbours, key=lambda s: s.id):
-        if n.id not in covered:
-            seeds.append(n.id)
-            covered |= {s.id for s in fusion_repo.component(session, [n], [Status.MAPPED])}
-    return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, seeds, blobs, contributor_id)
+    return Forgotten(len(ids), n_obs.rowcount or 0, n_lanes, sorted(cells), blobs, contributor_id)
 
 
 def forget_holder(contributor_id: int) -> str:
@@ -93,7 +93,7 @@ def forget_holder(contributor_id: int) -> str:
 
 
 def finish(forgotten: Forgotten, sessions: sessionmaker[Session], store: BlobStore, dispatcher):
-    """After the commit: the blobs nothing else refers to or holds deleted, and the areas
+    """After the commit: the blobs nothing else refers to or holds deleted, and the cells
     queued for fusion."""
     holder = forget_holder(forgotten.contributor_id)
     blob_refs.discard_all(sessions, store, forgotten.blobs, holder)

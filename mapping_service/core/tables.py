@@ -72,6 +72,7 @@ class Segment(Base):
         UniqueConstraint("contributor_id", "content_sha256", name="uq_segment_content"),
         UniqueConstraint("contributor_id", "idempotency_key", name="uq_segment_idempotency"),
         Index("ix_segments_status_updated", "status", "updated_at"),
+        Index("ix_segments_box", "min_lon", "max_lon", "min_lat", "max_lat"),
     )
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
@@ -179,6 +180,9 @@ class MapLane(Base):
     max_lat: Mapped[float] = mapped_column(Float)
     #: The whole GeoJSON Feature, written by the database's trigger (never by the ORM).
     feature: Mapped[str | None] = mapped_column(Text, insert_default=None)
+    #: The map cell that owns it (``fusion.cells.Cell.key``): fused with that cell, in one
+    #: transaction.
+    cell: Mapped[str | None] = mapped_column(String(32), index=True)
 
 
 class MapLaneSource(Base):

@@ -1,8 +1,8 @@
-"""Every query fusion makes: the segments that overlap (the area a new segment touches, grown
-until nothing outside it overlaps it), their observations and stored lines, and the swap of
-the map lanes they made for freshly fused ones. Fusion holds one lock while it writes, so two
-fusions never write at once (PostgreSQL: a transaction-scoped advisory lock; SQLite: its write
-lock, which the session's ``BEGIN IMMEDIATE`` takes at the start)."""
+"""Every query fusion makes: the segments near a map cell, their observations and stored
+lines, and the swap of a cell's map lanes for freshly fused ones. Fusion holds one lock
+while it writes, so two fusions never write at once (PostgreSQL: a transaction-scoped
+advisory lock; SQLite: its write lock, which the session's ``BEGIN IMMEDIATE`` takes at the
+start)."""
 
 from __future__ import annotations
 
@@ -22,8 +22,6 @@ from mapping_service.core.tables import (
 
 #: The advisory lock key fusion holds on PostgreSQL ("LMFU").
 FUSION_LOCK = 0x4C4D4655
-#: Boxes this close (degrees, about 20 m) count as overlapping.
-MARGIN_DEG = 2e-4
 
 
 def lock(session: Session) -> None:
@@ -31,36 +29,23 @@ def lock(session: Session) -> None:
         session.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": FUSION_LOCK})
 
 
-def _overlapping(session: Session, box, statuses: Iterable[str]) -> list[Segment]:
+def near_box(session: Session, box, statuses: Iterable[str]) -> list[Segment]:
+    """The segments in ``statuses`` whose observations' box overlaps ``box`` (min_lon, min_lat,
+    max_lon, max_lat), sorted by id."""
     a, b, c, d = box
-    m = MARGIN_DEG
     return list(
         session.scalars(
-            select(Segment).where(
+            select(Segment)
+            .where(
                 Segment.status.in_(list(statuses)),
-                Segment.min_lon <= c + m,
-                Segment.max_lon >= a - m,
-                Segment.min_lat <= d + m,
-                Segment.max_lat >= b - m,
+                Segment.min_lon <= c,
+                Segment.max_lon >= a,
+                Segment.min_lat <= d,
+                Segment.max_lat >= b,
             )
+            .order_by(Segment.id)
         )
     )
-
-
-def component(session: Session, seeds: list[Segment], statuses: Iterable[str]) -> list[Segment]:
-    """The seeds and every segment in ``statuses`` that overlaps them, directly or through
-    others, sorted by id: the area fusion redoes."""
-    statuses = list(statuses)
-    found = {s.id: s for s in seeds if s.min_lon is not None}
-    frontier = list(found.values())
-    while frontier:
-        seg = frontier.pop()
-        box = (seg.min_lon, seg.min_lat, seg.max_lon, seg.max_lat)
-        for other in _overlapping(session, box, statuses):
-            if other.id not in found:
-                found[other.id] = other
-                frontier.append(other)
-    return [found[k] for k in sorted(found)]
 
 
 def observations(session: Session, segment_ids: list[str], version: str) -> list[LaneObservation]:
@@ -110,6 +95,21 @@ def store_traversal_lines(session: Session, new: list[TraversalLineRow]) -> None
         session.add_all(new)
 
 
+def with_lines(session: Session, segment_ids: list[str], version: str) -> set[str]:
+    """Those segments that have stored lines."""
+    if not segment_ids:
+        return set()
+    found = session.scalars(
+        select(TraversalLineRow.segment_id)
+        .where(
+            TraversalLineRow.segment_id.in_(segment_ids),
+            TraversalLineRow.pipeline_version == version,
+        )
+        .distinct()
+    )
+    return set(found)
+
+
 def verdicts(session: Session, segment_ids: list[str]) -> dict[str, str]:
     rows = session.execute(
         select(Calibration.segment_id, Calibration.verdict).where(
@@ -130,9 +130,8 @@ def lanes_of(session: Session, segment_ids: list[str]) -> list[int]:
     )
 
 
-def lane_geometries(session: Session, segment_ids: list[str]) -> list[tuple[int, str]]:
-    """``(id, coordinates)`` of the map lanes any of the segments went into, by id."""
-    ids = lanes_of(session, segment_ids)
+def lane_geometries(session: Session, ids: list[int]) -> list[tuple[int, str]]:
+    """``(id, coordinates)`` of those map lanes, by id."""
     if not ids:
         return []
     rows = session.execute(
@@ -141,23 +140,35 @@ def lane_geometries(session: Session, segment_ids: list[str]) -> list[tuple[int,
     return [(int(i), c) for i, c in rows.all()]
 
 
+def cell_lanes(session: Session, cell: str) -> list[int]:
+    """The ids of the map lanes that cell ``cell`` owns."""
+    return list(session.scalars(select(MapLane.id).where(MapLane.cell == cell)))
+
+
+def cells_of(session: Session, ids: list[int]) -> list[str]:
+    """The cells that own any of those map lanes, sorted."""
+    if not ids:
+        return []
+    found = session.scalars(select(MapLane.cell).where(MapLane.id.in_(ids)).distinct())
+    return sorted(c for c in found if c)
+
+
 #: What a fused lane says; a kept lane whose values all stay keeps its ``updated_at``.
 _FUSED = ("category", "n_observations", "n_detections", "n_contributors", "n_devices",
           "sigma_m", "confidence", "first_seen", "last_seen", "published", "coordinates",
-          "min_lon", "min_lat", "max_lon", "max_lat")  # fmt: skip
+          "min_lon", "min_lat", "max_lon", "max_lat", "cell")  # fmt: skip
 
 
 def replace_lanes(
     session: Session,
-    segment_ids: list[str],
+    old: list[int],
     lanes: list[tuple[MapLane, list[str]]],
     keep: dict[int, int] | None = None,
 ) -> int:
-    """The map lanes made from any of ``segment_ids`` give way to ``lanes`` (each with the
-    segments it came from). ``keep`` maps a new lane's index to the old lane it continues
-    (``fusion.lane_identity``): that row is updated in place and keeps its id, its
-    ``updated_at`` moving only where a value changed. Returns how many lanes went."""
-    old = lanes_of(session, segment_ids)
+    """The map lanes ``old`` give way to ``lanes`` (each with the segments it came from).
+    ``keep`` maps a new lane's index to the old lane it continues (``fusion.lane_identity``):
+    that row is updated in place and keeps its id, its ``updated_at`` moving only where a
+    value changed. Returns how many lanes went."""
     kept = {j: i for j, i in (keep or {}).items() if i in set(old)}
     gone = sorted(set(old) - set(kept.values()))
     if old:

@@ -1,5 +1,6 @@
 """Between fusion's ENU dataclasses and the database's WGS84 rows: a segment's observations to
-a ``Traversal``, its ``TraversalLine`` s to stored rows and back, and fused lanes to map lanes."""
+a ``Traversal``, its ``TraversalLine`` s to stored rows and back, and fused lanes to the map
+lanes of the cell that owns them."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ from datetime import UTC, datetime
 import numpy as np
 
 from calibration.segment_calibration import Verdict
+from fusion.cells import Cell
 from fusion.types import FrameLane, FusedLane, Traversal, TraversalLine
 from geometry.geodesy import LocalENU
+from geometry.polyline import pieces_inside_box
 from mapping_service.core.settings import Settings
 from mapping_service.core.tables import (
     LaneObservation,
@@ -101,28 +104,36 @@ def _day(t: datetime) -> datetime:
     return t.astimezone(UTC).replace(hour=0, minute=0, second=0, microsecond=0)
 
 
-def map_lane(lane: FusedLane, enu: LocalENU, settings: Settings) -> MapLane:
-    coords, lat_lon_h = to_geojson(enu, lane.points)
+def map_lanes(lane: FusedLane, enu: LocalENU, settings: Settings, cell: Cell) -> list[MapLane]:
+    """The fused lane's pieces inside ``cell`` (which owns them) as map lane rows."""
+    lat_lon_h = enu.geodetic_from_enu(lane.points)
     published = (
         lane.n_observations >= settings.publish_min_traversals
         and lane.n_devices >= settings.publish_min_devices
         and not lane.retired  # repainted or removed: kept, no longer served
     )
-    return MapLane(
-        category=lane.category,
-        n_observations=lane.n_observations,
-        n_detections=lane.n_detections,
-        n_contributors=lane.n_contributors,
-        n_devices=lane.n_devices,
-        sigma_m=round(lane.sigma_m, 4) if np.isfinite(lane.sigma_m) else None,
-        confidence=round(lane.confidence, 4),
-        first_seen=_day(lane.first_seen),
-        last_seen=_day(lane.last_seen),
-        published=published,
-        updated_at=utcnow(),
-        coordinates=coords,
-        min_lon=float(lat_lon_h[:, 1].min()),
-        min_lat=float(lat_lon_h[:, 0].min()),
-        max_lon=float(lat_lon_h[:, 1].max()),
-        max_lat=float(lat_lon_h[:, 0].max()),
-    )
+    out = []
+    for piece in pieces_inside_box(lat_lon_h[:, [1, 0, 2]], cell.box()):
+        coords = [[round(lon, 7), round(lat, 7), round(h, 3)] for lon, lat, h in piece.tolist()]
+        out.append(
+            MapLane(
+                category=lane.category,
+                n_observations=lane.n_observations,
+                n_detections=lane.n_detections,
+                n_contributors=lane.n_contributors,
+                n_devices=lane.n_devices,
+                sigma_m=round(lane.sigma_m, 4) if np.isfinite(lane.sigma_m) else None,
+                confidence=round(lane.confidence, 4),
+                first_seen=_day(lane.first_seen),
+                last_seen=_day(lane.last_seen),
+                published=published,
+                updated_at=utcnow(),
+                coordinates=json.dumps(coords, separators=(",", ":")),
+                min_lon=float(piece[:, 0].min()),
+                min_lat=float(piece[:, 1].min()),
+                max_lon=float(piece[:, 0].max()),
+                max_lat=float(piece[:, 1].max()),
+                cell=cell.key,
+            )
+        )
+    return out

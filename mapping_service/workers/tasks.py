@@ -26,7 +26,7 @@ from mapping_service.workers.calibration_stage import run_calibration
 from mapping_service.workers.celery_app import celery_app
 from mapping_service.workers.context import WorkerContext, worker_context
 from mapping_service.workers.lane_stage import run_lanes
-from mapping_service.workers.map_stage import refuse_from, run_fusion
+from mapping_service.workers.map_stage import refuse, run_fusion
 from mapping_service.workers.stages import SegmentFailedError
 
 log = logging.getLogger(__name__)
@@ -98,10 +98,9 @@ def fuse_area(self, segment_id: str) -> str:
     name=REFUSE_TASK, bind=True, autoretry_for=(Exception,), retry_backoff=RETRY_BASE_S,
     max_retries=5,
 )  # fmt: skip
-def refuse_area(self, segment_id: str) -> int:
-    """Fuses a mapped segment's area again (its neighbours' data was deleted); faults are
-    retried with backoff (the segment itself stays mapped either way)."""
-    return refuse_from(worker_context(), segment_id)
+def refuse_area(self, cell_key: str) -> int:
+    """Fuses a map cell again (data in it was deleted); faults are retried with backoff."""
+    return refuse(worker_context(), cell_key)
 
 
 def _next_task(seg) -> str:

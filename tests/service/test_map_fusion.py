@@ -10,17 +10,21 @@ import json
 import numpy as np
 from sqlalchemy import bindparam, text
 
+from fusion.cells import Cell
 from fusion.types import Traversal
 from geometry.geodesy import LocalENU
 from mapping_service.contributors.keys import contributor_for_key
 from mapping_service.core.tables import Calibration, LaneObservation, Segment
 from mapping_service.segments import repository as repo
 from mapping_service.workers import map_stage as map_fusion_job
-from mapping_service.workers.map_stage import refuse_from, run_fusion
+from mapping_service.workers.map_stage import refuse, run_fusion
 from tests.fusion.world import traversal
 from tests.service.conftest import blob_files, row_count
 
-ENU = LocalENU(52.0, 5.0, 40.0)
+#: The test street lies inside one map cell (lon 5.000-5.005, lat 52.000-52.005), clear of
+#: its margins.
+ENU = LocalENU(52.0015, 5.0015, 40.0)
+CELL = Cell(1000, 10400).key
 BOX = "4.99,51.99,5.02,52.01"
 
 
@@ -88,6 +92,7 @@ def test_the_map_is_the_same_in_any_order_and_published_after_three(service):
         with service.sessions() as s:
             s.execute(text("DELETE FROM map_lane_sources"))
             s.execute(text("DELETE FROM map_lanes"))
+            s.execute(text("DELETE FROM traversal_lines"))  # each counts once it is fused
             s.execute(text("UPDATE segments SET status = 'detecting'"))
             s.commit()
         for k, seg_id in enumerate(order, 1):
@@ -135,8 +140,8 @@ def test_deleting_a_contributor_removes_their_lanes_and_fuses_again(service):
     assert r.json()["observations"] > 0
     assert published(service) == []  # gone at once, not when the area is fused again
     queued = service.queued("map")
-    assert len(queued) == 1 and queued[0][0] == "map.refuse_area"
-    assert refuse_from(service.ctx, queued[0][1][0]) == 7
+    assert queued == [("map.refuse_area", [CELL])]
+    assert refuse(service.ctx, CELL) == 7
     after = published(service)
     assert len(after) == 7
     assert all(f["properties"]["n_contributors"] == 1 for f in after)
@@ -170,7 +175,7 @@ def test_fusion_reads_again_when_its_area_changes_while_it_computes(service, mon
     seen, real = [], map_fusion_job._compute
 
     def compute(area, settings):
-        seen.append(list(area.ids))
+        seen.append([k for k, _ in area.key])
         if len(seen) == 1:  # meanwhile another worker maps b, beside a
             with service.sessions() as s:
                 s.execute(text("UPDATE segments SET status = 'mapped' WHERE id = :i"), {"i": b})
@@ -199,7 +204,7 @@ def test_a_lane_keeps_its_id_when_its_area_is_fused_again(service):
     before = _lane_rows(service)
     assert len(before) == 7
     # Fused again with nothing new: the same lanes, the same ids, nothing marked changed.
-    assert refuse_from(service.ctx, travs[0].segment_id) == 7
+    assert refuse(service.ctx, CELL) == 7
     assert _lane_rows(service) == before
     # A fourth traversal moves every lane a little: each keeps its id, and says it changed.
     run_fusion(service.ctx, put(service, travs[3], me))

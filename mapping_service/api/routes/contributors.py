@@ -20,7 +20,7 @@ router = APIRouter(tags=["contributors"])
     summary="delete everything you uploaded and what the map made of it",
     description="Your videos, GPS tracks, cameras and lane observations are deleted at once, "
     "with every map lane they went into; those lanes are then fused again from other "
-    "contributors' traversals in the background (`refusing` areas). Your API key stays valid.",
+    "contributors' traversals in the background (`refusing` map cells). Your API key stays valid.",
 )  # fmt: skip
 async def delete_my_data(request: Request):
     st = state(request)

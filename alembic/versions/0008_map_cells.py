@@ -1,0 +1,37 @@
+"""Map cells: each map lane belongs to the fixed cell that fused it (``fusion.cells``), so
+that an upload re-fuses only the cells it drove through. Lanes fused before, by whole
+overlapping areas, belong to no cell: they go, and their segments wait for fusion again
+(status ``detecting`` with every frame done, which the reconciler sends to fusion), so the
+map is rebuilt cell by cell from the stored observations. A box index on segments serves
+the search for the segments near a cell.
+
+Revision ID: 0008
+Revises: 0007
+Create Date: 2026-12-21
+"""
+
+import sqlalchemy as sa
+
+from alembic import op
+
+revision = "0008"
+down_revision = "0007"
+branch_labels = None
+depends_on = None
+
+
+def upgrade() -> None:
+    op.add_column("map_lanes", sa.Column("cell", sa.String(32)))
+    op.create_index("ix_map_lanes_cell", "map_lanes", ["cell"])
+    op.create_index("ix_segments_box", "segments", ["min_lon", "max_lon", "min_lat", "max_lat"])
+    op.execute("DELETE FROM map_lane_sources")
+    op.execute("DELETE FROM map_lanes")
+    op.execute(
+        "UPDATE segments SET status = 'detecting', stage_done = stage_total WHERE status = 'mapped'"
+    )
+
+
+def downgrade() -> None:
+    op.drop_index("ix_segments_box", "segments")
+    op.drop_index("ix_map_lanes_cell", "map_lanes")
+    op.drop_column("map_lanes", "cell")  # SQLite 3.35+ drops it in place (its triggers stay)

@@ -28,9 +28,9 @@ CELL = Cell(1000, 10400).key
 BOX = "4.99,51.99,5.02,52.01"
 
 
-def put(service, trav: Traversal, contributor_id: int) -> str:
-    """The segment, its blobs and its observations, as the lane stage leaves them (status
-    detecting)."""
+def put(service, trav: Traversal, contributor_id: int, enu: LocalENU = ENU) -> str:
+    """The segment, its blobs and its observations (``trav`` in ``enu``), as the lane stage
+    leaves them (status detecting)."""
     video = service.ctx.store.put([f"video of {trav.segment_id}".encode()])
     gps = service.ctx.store.put([f"track of {trav.segment_id}".encode()])
     with service.sessions() as s:
@@ -46,7 +46,7 @@ def put(service, trav: Traversal, contributor_id: int) -> str:
                           verdict="calibrated", result={}))  # fmt: skip
         rows = []
         for j, lane in enumerate(trav.lanes):
-            geo = ENU.geodetic_from_enu(lane.points)[:, [1, 0, 2]]
+            geo = enu.geodetic_from_enu(lane.points)[:, [1, 0, 2]]
             rows.append(LaneObservation(
                 segment_id=trav.segment_id, pipeline_version="1", frame_index=lane.frame_index,
                 lane_index=j, contributor_id=contributor_id, device_id=trav.device_id,
@@ -56,7 +56,7 @@ def put(service, trav: Traversal, contributor_id: int) -> str:
                 max_lon=float(geo[:, 0].max()), max_lat=float(geo[:, 1].max()),
             ))  # fmt: skip
         s.flush()
-        path = ENU.geodetic_from_enu(trav.path)[:, [1, 0, 2]]
+        path = enu.geodetic_from_enu(trav.path)[:, [1, 0, 2]]
         repo.replace_observations(s, trav.segment_id, "1", rows, json.dumps(path.tolist()))
         s.commit()
     return trav.segment_id

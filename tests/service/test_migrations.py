@@ -45,7 +45,8 @@ def test_up_down_and_up_again_and_the_feature_follows_each_write(tmp_path):
 
 def test_the_fused_map_migration_runs_on_a_database_with_data(tmp_path):
     """0002 -> 0003 with rows in place: the one-to-one lanes go, segments and the Feature
-    text carry on (SQLite adds no column with a non-constant default to a full table)."""
+    text carry on (SQLite adds no column with a non-constant default to a full table); then
+    0008 sends the mapped segments back to fusion, cell by cell."""
     admin = env_or_fallback("LANEMAP_TEST_DATABASE_URL", "")
     url = fresh_database(admin) if admin else f"sqlite:///{tmp_path / 'm.sqlite'}"
     command.upgrade(alembic_config(url), "0002")
@@ -74,10 +75,16 @@ def test_the_fused_map_migration_runs_on_a_database_with_data(tmp_path):
                 "max_lat) VALUES (:k, 3, 1, 1, 0.5, '2026-12-01 10:00:00+00:00', :s, :c, 5.0, "
                 "52.0, 5.0001, 52.0)"
             ), {"k": k, "s": source, "c": coords})  # fmt: skip
-    upgrade(url)
+    command.upgrade(alembic_config(url), "0007")
     with engine.connect() as c:
         lanes = c.execute(text("SELECT id, first_seen, published, feature FROM map_lanes")).all()
         segment = c.execute(text("SELECT status, path FROM segments")).one()
+    # 0008: lanes fused by whole areas belong to no cell: they go, and their segments wait
+    # for fusion again, with every frame done (the reconciler sends those to fusion).
+    upgrade(url)
+    with engine.connect() as c:
+        left = c.execute(text("SELECT count(*) FROM map_lanes")).scalar_one()
+        after = c.execute(text("SELECT status, stage_done, stage_total FROM segments")).one()
     engine.dispose()
     if admin:
         drop_database(admin, url)
@@ -85,3 +92,4 @@ def test_the_fused_map_migration_runs_on_a_database_with_data(tmp_path):
     assert lanes[0][1] is not None
     assert json.loads(lanes[0][3])["properties"]["first_seen"] == "2026-12-01T10:00:00Z"
     assert tuple(segment) == ("mapped", None)
+    assert left == 0 and tuple(after) == ("detecting", 10, 10)

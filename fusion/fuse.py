@@ -40,6 +40,8 @@ SUPPORT_CAP = 2.0
 SEEN_SHARE = 0.5
 #: Map lines closer than this (m) along a common stretch are one line.
 DUPLICATE_M = 0.5
+#: A line joining a map line refits it at once where it reaches this far (m) past its ends.
+EXTEND_M = 2.0
 
 
 @dataclass(eq=False)  # compared by identity: they hold arrays
@@ -93,12 +95,21 @@ def _associate(order, lines, offsets, cfg: FusionConfig, prior=None, search=True
     rigid shift searched for against ``prior`` (an earlier map) when given, else against the
     map built so far."""
     map_lines: list[_MapLine] = []
+    stale: dict[int, _MapLine] = {}  # lines joined by one that did not lengthen them
+
+    def refit_stale() -> None:
+        for m in stale.values():
+            _refit(m, offsets, cfg)
+        stale.clear()
+
     for t in order:
         own = sorted(lines[t.segment_id], key=lambda ln: -len(ln.points))
         if not own:
             continue
-        ref = prior if prior is not None else _shared(map_lines) if map_lines else None
         o = offsets[t.segment_id]
+        if search and prior is None:
+            refit_stale()
+        ref = prior if prior is not None else _shared(map_lines) if map_lines else None
         if ref is not None and search:
             o.move(search_offset(*_points(own, o), ref, cfg))
         for line in own:
@@ -112,9 +123,17 @@ def _associate(order, lines, offsets, cfg: FusionConfig, prior=None, search=True
                     best, lateral = m, ov.lateral_m
             if best is None:
                 map_lines.append(_new_line(t, line, o))
-            else:
-                best.members.append((t, line))
+                continue
+            best.members.append((t, line))
+            # The line's frame is what later lines are matched against: it is refitted at
+            # once where the new member lengthens it, at the end where it only adds to it.
+            ends, _ = best.frame.project(pts[[0, -1]])
+            if ends.min() < -EXTEND_M or ends.max() > best.frame.length + EXTEND_M:
+                stale.pop(id(best), None)
                 _refit(best, offsets, cfg)
+            else:
+                stale[id(best)] = best
+    refit_stale()
     return map_lines
 
 

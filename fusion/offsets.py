@@ -23,8 +23,11 @@ from geometry.polyline import resample_by_arc_length
 #: Spacing (m) of the map's points the traversal's points are compared with.
 MAP_SPACING = 0.5
 REFINE_STEPS = 6
-#: The coarse search looks at every so many points only (the refinement at all of them).
+#: The coarse search looks at every so many points only (the refinement at all of them); it
+#: scores every shift at every ``SPARSE``-th of those first, then the ``SHORTLIST`` best.
 SEARCH_EVERY = 4
+SPARSE = 4
+SHORTLIST = 6
 PRIOR_SHARE = 0.1
 
 
@@ -53,32 +56,31 @@ class MapPoints:
         return cls(p, np.concatenate(normals), cKDTree(p))
 
 
-def _cost(dist: np.ndarray, weights: np.ndarray, inlier_m: float) -> float:
-    return float((weights * np.minimum(dist, inlier_m) ** 2).sum())
-
-
 def search_offset(
     points: np.ndarray, weights: np.ndarray, ref: MapPoints, cfg: FusionConfig
 ) -> np.ndarray:
     """The shift ``(2,)`` on a grid of ``offset_step_m`` within ``offset_search_m`` that best
-    lays the points on the map (truncated squares plus the prior), then refined."""
+    lays the points on the map (truncated squares plus the prior), then refined. Every shift
+    of the grid is scored on a sparse sample of the points, the ``SHORTLIST`` best again on
+    a denser one."""
     steps = np.arange(-cfg.offset_search_m, cfg.offset_search_m + 1e-9, cfg.offset_step_m)
-    full = (points, weights)
-    points, weights = points[::SEARCH_EVERY], weights[::SEARCH_EVERY]
+    grid = np.array([(dx, dy) for dx in steps for dy in steps])
+    grid = grid[(grid**2).sum(1) <= cfg.offset_search_m**2]
     # The prior costs a shift of offset_prior_m what PRIOR_SHARE of the points lying off the
     # map would: weak enough that the lines decide whenever they see a pattern.
-    prior = PRIOR_SHARE * weights.sum() * cfg.offset_inlier_m**2 / cfg.offset_prior_m**2
-    best, best_cost = np.zeros(2), np.inf
-    for dx in steps:
-        shifted = points + np.array([dx, 0.0])
-        for dy in steps:
-            if dx * dx + dy * dy > cfg.offset_search_m**2:
-                continue
-            dist, _ = ref.tree.query(shifted + np.array([0.0, dy]), distance_upper_bound=2.0)
-            cost = _cost(dist, weights, cfg.offset_inlier_m) + prior * (dx * dx + dy * dy)
-            if cost < best_cost:
-                best, best_cost = np.array([dx, dy]), cost
-    return refine_offset(*full, ref, cfg, best)
+    prior = PRIOR_SHARE * cfg.offset_inlier_m**2 / cfg.offset_prior_m**2
+
+    def costs(every: int, shifts: np.ndarray) -> np.ndarray:
+        pts, w = points[::every], weights[::every]
+        moved = pts[None, :, :] + shifts[:, None, :]
+        dist, _ = ref.tree.query(moved.reshape(-1, 2), distance_upper_bound=2.0)
+        dist = np.minimum(dist.reshape(len(shifts), len(pts)), cfg.offset_inlier_m)
+        return (w * dist**2).sum(1) + prior * w.sum() * (shifts**2).sum(1)
+
+    coarse = costs(SEARCH_EVERY * SPARSE, grid)
+    short = grid[np.argsort(coarse, kind="stable")[:SHORTLIST]]
+    best = short[int(np.argmin(costs(SEARCH_EVERY, short)))]
+    return refine_offset(points, weights, ref, cfg, best)
 
 
 def refine_offset(

@@ -3,7 +3,7 @@ metres over a drive, so one shift per traversal cannot follow it: the correction
 (east, north) at knots every ``knot_m`` of the traversal's own path, linear between them
 (a heading error is a shift that changes along the path).
 
-Its unknowns are tied by three kinds of terms, solved as one sparse least-squares problem
+Its unknowns are tied by three kinds of terms, solved as one least-squares problem
 (Gauss-Newton with the correspondences taken afresh each step, points further than
 ``offset_inlier_m`` from the map left out):
 - each point of the traversal's lines to the nearest map line (point to line: along a
@@ -20,8 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse.linalg import spsolve
 
 from fusion.offsets import MapPoints
 from fusion.types import FusionConfig, TraversalLine
@@ -127,23 +125,22 @@ def register(
     k, a, p, w = (np.concatenate(v) for v in (ks, As, pts, w))
     nxt = np.minimum(k + 1, K - 1)
     w = w / max(float(w.mean()), 1e-12) / (POINT_SIGMA_M**2 * POINT_CORRELATION_M)
-    D = sparse.diags([-np.ones(K - 1), np.ones(K - 1)], [0, 1], shape=(K - 1, K)).tocsr()
-    smooth = sparse.block_diag([D.T @ D] * 2) / cfg.knot_step_m**2
+    # A traversal has tens of knots: its normal equations are small and solved dense.
+    D = np.diff(np.eye(K), axis=0)
+    smooth = np.kron(np.eye(2), D.T @ D) / cfg.knot_step_m**2
     # The prior weighs on each knot as on the old rigid shift: a share of the knot's own data
     # (where the lines say nothing, e.g. along a straight road, the GPS decides).
     support = np.bincount(k, w * (1 - a), K) + np.bincount(nxt, w * a, K)
-    prior = sparse.diags(np.tile(PRIOR_SHARE * support + 1.0, 2)) / cfg.offset_prior_m**2
+    prior = np.diag(np.tile(PRIOR_SHARE * support + 1.0, 2)) / cfg.offset_prior_m**2
     # Along the road the knots keep to the anchor: there the lines of a short piece say
     # little (nothing on a straight), while the whole traversal's bends fixed the anchor.
     t = corr.ahead
-    tt = [t[:, 0] ** 2, t[:, 0] * t[:, 1], t[:, 1] ** 2]
-    blocks = [
-        [sparse.diags(tt[0]), sparse.diags(tt[1])],
-        [sparse.diags(tt[1]), sparse.diags(tt[2])],
-    ]
-    along = sparse.bmat(blocks) / ALONG_SIGMA_M**2
+    along = np.block([
+        [np.diag(t[:, 0] ** 2), np.diag(t[:, 0] * t[:, 1])],
+        [np.diag(t[:, 0] * t[:, 1]), np.diag(t[:, 1] ** 2)],
+    ]) / ALONG_SIGMA_M**2  # fmt: skip
     if K == 1 or corr.anchor is None:  # a rigid shift: nothing to keep along the road
-        along = sparse.csr_matrix((2 * K, 2 * K))
+        along = np.zeros((2 * K, 2 * K))
     anchor = (corr.anchor if corr.anchor is not None else corr.shifts).T.reshape(-1)
     for _ in range(STEPS):
         x = corr.shifts.T.reshape(-1)  # all east shifts, then all north ones
@@ -154,15 +151,17 @@ def register(
             return corr
         n = ref.normals[j[near]]
         r = ((moved[near] - ref.points[j[near]]) * n).sum(1)
-        rows = np.repeat(np.arange(near.sum()), 4)
-        cols = np.stack([k[near], nxt[near], K + k[near], K + nxt[near]], 1).reshape(-1)
-        vals = np.stack([n[:, 0] * (1 - a[near]), n[:, 0] * a[near],
-                         n[:, 1] * (1 - a[near]), n[:, 1] * a[near]], 1).reshape(-1)  # fmt: skip
-        J = sparse.csr_matrix((vals, (rows, cols)), shape=(near.sum(), 2 * K))
-        Wd = sparse.diags(w[near])
-        A = (J.T @ Wd @ J + smooth + prior + along).tocsc()
-        b = -(J.T @ (w[near] * r) + smooth @ x + prior @ x + along @ (x - anchor))
-        delta = np.atleast_1d(spsolve(A, b))
+        an, kn, xn = a[near], k[near], nxt[near]
+        J = np.zeros((len(r), 2 * K))
+        rows = np.arange(len(r))
+        np.add.at(J, (rows, kn), n[:, 0] * (1 - an))
+        np.add.at(J, (rows, xn), n[:, 0] * an)
+        np.add.at(J, (rows, K + kn), n[:, 1] * (1 - an))
+        np.add.at(J, (rows, K + xn), n[:, 1] * an)
+        wn = w[near]
+        A = J.T @ (J * wn[:, None]) + smooth + prior + along
+        b = -(J.T @ (wn * r) + smooth @ x + prior @ x + along @ (x - anchor))
+        delta = np.linalg.solve(A, b)
         corr.shifts = (x + delta).reshape(2, K).T.copy()
         if np.abs(delta).max() < 1e-3:
             break

@@ -100,12 +100,16 @@ def cut_lines(lines: list[TraversalLine], box: np.ndarray) -> list[TraversalLine
 
 
 def cut_path(trav: Traversal, box: np.ndarray) -> Traversal:
-    """The traversal with its path cut to ``box`` (its longest piece; none if it never came
-    in)."""
+    """The traversal with its path cut to ``box``: from where it first comes in to where it
+    last leaves (a road that bends out and back in is kept whole between); none if it never
+    comes in."""
     if trav.path is None or len(trav.path) < 2:
         return trav
-    pieces = pieces_inside_box(trav.path, box)
-    path = max(pieces, key=len) if pieces else None
+    p = trav.path
+    inside = np.flatnonzero(
+        (p[:, 0] >= box[0]) & (p[:, 0] <= box[2]) & (p[:, 1] >= box[1]) & (p[:, 1] <= box[3])
+    )
+    path = p[inside[0] : inside[-1] + 1] if len(inside) >= 2 else None
     return dataclasses.replace(trav, path=path)
 
 

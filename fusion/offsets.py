@@ -28,6 +28,8 @@ REFINE_STEPS = 6
 SEARCH_EVERY = 4
 SPARSE = 4
 SHORTLIST = 6
+#: The sparse sample is used where it holds this many points at least.
+MIN_SPARSE = 50
 PRIOR_SHARE = 0.1
 
 
@@ -62,7 +64,8 @@ def search_offset(
     """The shift ``(2,)`` on a grid of ``offset_step_m`` within ``offset_search_m`` that best
     lays the points on the map (truncated squares plus the prior), then refined. Every shift
     of the grid is scored on a sparse sample of the points, the ``SHORTLIST`` best again on
-    a denser one."""
+    a denser one (a shortlist: the best of the grid on the denser sample is found where the
+    sparse sample ranks it among the best; short pieces are scored on the denser one only)."""
     steps = np.arange(-cfg.offset_search_m, cfg.offset_search_m + 1e-9, cfg.offset_step_m)
     grid = np.array([(dx, dy) for dx in steps for dy in steps])
     grid = grid[(grid**2).sum(1) <= cfg.offset_search_m**2]
@@ -77,9 +80,11 @@ def search_offset(
         dist = np.minimum(dist.reshape(len(shifts), len(pts)), cfg.offset_inlier_m)
         return (w * dist**2).sum(1) + prior * w.sum() * (shifts**2).sum(1)
 
-    coarse = costs(SEARCH_EVERY * SPARSE, grid)
-    short = grid[np.argsort(coarse, kind="stable")[:SHORTLIST]]
-    best = short[int(np.argmin(costs(SEARCH_EVERY, short)))]
+    if len(points) < MIN_SPARSE * SEARCH_EVERY * SPARSE:  # a short piece: all on the denser
+        best = grid[int(np.argmin(costs(SEARCH_EVERY, grid)))]
+    else:
+        short = grid[np.argsort(costs(SEARCH_EVERY * SPARSE, grid), kind="stable")[:SHORTLIST]]
+        best = short[int(np.argmin(costs(SEARCH_EVERY, short)))]
     return refine_offset(points, weights, ref, cfg, best)
 
 

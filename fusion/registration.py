@@ -125,7 +125,7 @@ def register(
     k, a, p, w = (np.concatenate(v) for v in (ks, As, pts, w))
     nxt = np.minimum(k + 1, K - 1)
     w = w / max(float(w.mean()), 1e-12) / (POINT_SIGMA_M**2 * POINT_CORRELATION_M)
-    # A traversal has tens of knots: its normal equations are small and solved dense.
+    # A traversal cut to a map cell has tens of knots: its normal equations are solved dense.
     D = np.diff(np.eye(K), axis=0)
     smooth = np.kron(np.eye(2), D.T @ D) / cfg.knot_step_m**2
     # The prior weighs on each knot as on the old rigid shift: a share of the knot's own data
@@ -151,16 +151,17 @@ def register(
             return corr
         n = ref.normals[j[near]]
         r = ((moved[near] - ref.points[j[near]]) * n).sum(1)
-        an, kn, xn = a[near], k[near], nxt[near]
-        J = np.zeros((len(r), 2 * K))
-        rows = np.arange(len(r))
-        np.add.at(J, (rows, kn), n[:, 0] * (1 - an))
-        np.add.at(J, (rows, xn), n[:, 0] * an)
-        np.add.at(J, (rows, K + kn), n[:, 1] * (1 - an))
-        np.add.at(J, (rows, K + xn), n[:, 1] * an)
-        wn = w[near]
-        A = J.T @ (J * wn[:, None]) + smooth + prior + along
-        b = -(J.T @ (wn * r) + smooth @ x + prior @ x + along @ (x - anchor))
+        # Each point's row of the Jacobian has four entries (two knots, east and north):
+        # its normal equations are summed entry by entry, never built as a matrix.
+        an, kn, xn, wn = a[near], k[near], nxt[near], w[near]
+        cols = np.stack([kn, xn, K + kn, K + xn], 1)
+        vals = np.stack([n[:, 0] * (1 - an), n[:, 0] * an, n[:, 1] * (1 - an), n[:, 1] * an], 1)
+        pair = (cols[:, :, None] * (2 * K) + cols[:, None, :]).reshape(-1)
+        outer = (wn[:, None, None] * vals[:, :, None] * vals[:, None, :]).reshape(-1)
+        JtWJ = np.bincount(pair, outer, (2 * K) ** 2).reshape(2 * K, 2 * K)
+        JtWr = np.bincount(cols.reshape(-1), (vals * (wn * r)[:, None]).reshape(-1), 2 * K)
+        A = JtWJ + smooth + prior + along
+        b = -(JtWr + smooth @ x + prior @ x + along @ (x - anchor))
         delta = np.linalg.solve(A, b)
         corr.shifts = (x + delta).reshape(2, K).T.copy()
         if np.abs(delta).max() < 1e-3:

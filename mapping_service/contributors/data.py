@@ -6,14 +6,11 @@ recording left). The map lanes are then rebuilt from everyone else's traversals 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
-import numpy as np
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session, sessionmaker
 
-from fusion.cells import cells_near
 from mapping_service.core.blob_store import BlobStore
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.queue import REFUSE_TASK
@@ -24,7 +21,6 @@ from mapping_service.core.tables import (
     LaneObservation,
     Segment,
     SegmentFrame,
-    TraversalLineRow,
     utcnow,
 )
 from mapping_service.map import fusion_repository as fusion_repo
@@ -58,16 +54,11 @@ def forget_contributor(session: Session, contributor_id: int) -> Forgotten:
     session.execute(delete(DeviceCamera).where(DeviceCamera.contributor_id == contributor_id))
     if not ids:
         return Forgotten(0, 0, 0, [], [])
-    # The cells their lanes and drives were in are fused again from everyone else's.
+    # The cells their lanes and lines were in are fused again from everyone else's.
     lanes = fusion_repo.lanes_of(session, ids)
-    cells = set(fusion_repo.cells_of(session, lanes))
-    for s in segs:
-        if s.path:
-            path = np.asarray(json.loads(s.path), dtype=float).reshape(-1, 3)
-            cells |= {c.key for c in cells_near(path[:, 0], path[:, 1])}
+    cells = set(fusion_repo.cells_of(session, lanes)) | set(fusion_repo.drop_lines(session, ids))
     n_lanes = fusion_repo.replace_lanes(session, lanes, [])
     n_obs = session.execute(delete(LaneObservation).where(LaneObservation.segment_id.in_(ids)))
-    session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(ids)))
     session.execute(delete(Calibration).where(Calibration.segment_id.in_(ids)))
     keys = {k for s in segs for k in (s.video_key, s.gps_key)}
     drawn = select(SegmentFrame.blob_key).where(SegmentFrame.segment_id.in_(ids))
@@ -97,15 +88,15 @@ def finish(forgotten: Forgotten, sessions: sessionmaker[Session], store: BlobSto
     queued for fusion."""
     holder = forget_holder(forgotten.contributor_id)
     blob_refs.discard_all(sessions, store, forgotten.blobs, holder)
-    for seg_id in forgotten.refuse_from:
-        dispatcher.send(REFUSE_TASK, seg_id)
+    for cell in forgotten.refuse_from:
+        dispatcher.send(REFUSE_TASK, cell)
 
 
 def delete_data(
     sessions: sessionmaker[Session], store: BlobStore, dispatcher, contributor_id: int
 ) -> Forgotten:
     """Everything of a contributor deleted (committed), then their blobs removed and the
-    areas they were in queued to be fused again."""
+    map cells they were in queued to be fused again."""
     with unit_of_work(sessions) as session:
         done = forget_contributor(session, contributor_id)
     finish(done, sessions, store, dispatcher)

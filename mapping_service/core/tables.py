@@ -72,7 +72,6 @@ class Segment(Base):
         UniqueConstraint("contributor_id", "content_sha256", name="uq_segment_content"),
         UniqueConstraint("contributor_id", "idempotency_key", name="uq_segment_idempotency"),
         Index("ix_segments_status_updated", "status", "updated_at"),
-        Index("ix_segments_box", "min_lon", "max_lon", "min_lat", "max_lat"),
     )
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     contributor_id: Mapped[int] = mapped_column(ForeignKey("contributors.id"))
@@ -197,7 +196,7 @@ class MapLaneSource(Base):
 
 class TraversalLineRow(Base):
     """One line as one segment saw it (``fusion_model.TraversalLine``), in WGS84: computed once
-    per segment and pipeline version, reused whenever its area is fused again."""
+    per segment and pipeline version, reused whenever its cells are fused again."""
 
     __tablename__ = "traversal_lines"
     __table_args__ = (
@@ -212,6 +211,15 @@ class TraversalLineRow(Base):
     n_detections: Mapped[int] = mapped_column(Integer)
     coordinates: Mapped[str] = mapped_column(Text)  # GeoJSON [[lon, lat, h], ...]
     support: Mapped[str] = mapped_column(Text)  # JSON list, one weight per point
+
+
+class SegmentCell(Base):
+    """A map cell a segment's stored lines come near (``fusion.cells.cells_near``), written
+    and deleted with them: the segment is fused in that cell."""
+
+    __tablename__ = "segment_cells"
+    segment_id: Mapped[str] = mapped_column(ForeignKey("segments.id"), primary_key=True)
+    cell: Mapped[str] = mapped_column(String(32), primary_key=True, index=True)
 
 
 class BlobHold(Base):

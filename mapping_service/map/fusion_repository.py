@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from sqlalchemy import delete, select, text
+from sqlalchemy import delete, func, select, text
 from sqlalchemy.orm import Session
 
 from mapping_service.core.tables import (
@@ -17,6 +17,7 @@ from mapping_service.core.tables import (
     MapLane,
     MapLaneSource,
     Segment,
+    SegmentCell,
     TraversalLineRow,
 )
 
@@ -29,23 +30,42 @@ def lock(session: Session) -> None:
         session.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": FUSION_LOCK})
 
 
-def near_box(session: Session, box, statuses: Iterable[str]) -> list[Segment]:
-    """The segments in ``statuses`` whose observations' box overlaps ``box`` (min_lon, min_lat,
-    max_lon, max_lat), sorted by id."""
-    a, b, c, d = box
+def members(session: Session, cell: str, statuses: Iterable[str]) -> list[Segment]:
+    """The segments in ``statuses`` whose stored lines come near ``cell``, sorted by id."""
     return list(
         session.scalars(
             select(Segment)
-            .where(
-                Segment.status.in_(list(statuses)),
-                Segment.min_lon <= c,
-                Segment.max_lon >= a,
-                Segment.min_lat <= d,
-                Segment.max_lat >= b,
-            )
+            .join(SegmentCell, SegmentCell.segment_id == Segment.id)
+            .where(SegmentCell.cell == cell, Segment.status.in_(list(statuses)))
             .order_by(Segment.id)
         )
     )
+
+
+def cells_of_segments(session: Session, segment_ids: list[str]) -> list[str]:
+    """The cells those segments' stored lines come near, sorted."""
+    if not segment_ids:
+        return []
+    found = session.scalars(
+        select(SegmentCell.cell).where(SegmentCell.segment_id.in_(segment_ids)).distinct()
+    )
+    return sorted(found)
+
+
+def lines_keys(session: Session, segment_ids: list[str], version: str) -> dict[str, int]:
+    """Segment -> the first row id of its stored lines: new lines are new rows, so this says
+    whether a segment's lines are still those that were read."""
+    if not segment_ids:
+        return {}
+    rows = session.execute(
+        select(TraversalLineRow.segment_id, func.min(TraversalLineRow.id))
+        .where(
+            TraversalLineRow.segment_id.in_(segment_ids),
+            TraversalLineRow.pipeline_version == version,
+        )
+        .group_by(TraversalLineRow.segment_id)
+    )
+    return {k: int(v) for k, v in rows.all()}
 
 
 def observations(session: Session, segment_ids: list[str], version: str) -> list[LaneObservation]:
@@ -81,33 +101,32 @@ def traversal_lines(
     return out
 
 
-def store_traversal_lines(session: Session, new: list[TraversalLineRow]) -> None:
-    """Stores segments' lines (made from their observations alone), replacing any a fusion
-    beside this one stored for the same segments meanwhile."""
-    segments = sorted({r.segment_id for r in new})
-    if segments:
-        session.execute(
-            delete(TraversalLineRow).where(
-                TraversalLineRow.segment_id.in_(segments),
-                TraversalLineRow.pipeline_version.in_(sorted({r.pipeline_version for r in new})),
-            )
-        )
-        session.add_all(new)
+def store_lines(
+    session: Session, segment_id: str, new: list[TraversalLineRow], cells: list[str]
+) -> None:
+    """The segment's lines (made from its observations alone) become ``new`` and the cells
+    they come near ``cells``, replacing any stored before (by a run of the stage beside
+    this one)."""
+    drop_lines(session, [segment_id])
+    session.add_all(new)
+    store_cells(session, segment_id, cells)
 
 
-def with_lines(session: Session, segment_ids: list[str], version: str) -> set[str]:
-    """Those segments that have stored lines."""
+def store_cells(session: Session, segment_id: str, cells: list[str]) -> None:
+    """The cells the segment's stored lines come near become ``cells``."""
+    session.execute(delete(SegmentCell).where(SegmentCell.segment_id == segment_id))
+    session.add_all(SegmentCell(segment_id=segment_id, cell=c) for c in cells)
+    session.flush()
+
+
+def drop_lines(session: Session, segment_ids: list[str]) -> list[str]:
+    """Those segments' stored lines and cells deleted; returns the cells they were in."""
     if not segment_ids:
-        return set()
-    found = session.scalars(
-        select(TraversalLineRow.segment_id)
-        .where(
-            TraversalLineRow.segment_id.in_(segment_ids),
-            TraversalLineRow.pipeline_version == version,
-        )
-        .distinct()
-    )
-    return set(found)
+        return []
+    cells = cells_of_segments(session, segment_ids)
+    session.execute(delete(SegmentCell).where(SegmentCell.segment_id.in_(segment_ids)))
+    session.execute(delete(TraversalLineRow).where(TraversalLineRow.segment_id.in_(segment_ids)))
+    return cells
 
 
 def verdicts(session: Session, segment_ids: list[str]) -> dict[str, str]:

@@ -13,6 +13,7 @@ from mapping_service.core.tables import (
     Calibration,
     LaneObservation,
     Segment,
+    SegmentCell,
     SegmentFrame,
     TraversalLineRow,
     utcnow,
@@ -154,6 +155,7 @@ def replace_observations(
         session.execute(
             delete(table).where(table.segment_id == segment_id, table.pipeline_version == version)
         )
+    session.execute(delete(SegmentCell).where(SegmentCell.segment_id == segment_id))
     session.add_all(rows)
     seg = session.get(Segment, segment_id)
     if seg is not None:

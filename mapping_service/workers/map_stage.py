@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from sqlalchemy.orm import Session
 
-from fusion.cells import MARGIN_DEG, Cell, cells_near, cut_lines, cut_path, latest
+from fusion.cells import Cell, cells_near, cut_lines, cut_path, latest
 from fusion.fuse import fuse
 from fusion.lane_identity import successors
 from fusion.traversal_lines import traversal_lines
@@ -52,66 +52,54 @@ class _CellRead:
     cell's frame."""
 
     cell: Cell
-    key: list[tuple[str, str]]  # (id, updated_at) of each segment in it
+    key: list[tuple[str, int]]  # each segment in it, with the first row id of its lines
     traversals: list[Traversal]
     lines: dict[str, list[TraversalLine]]
-    missing: list[tuple[Traversal, LocalENU]]  # mapped segments whose lines are still to be made
 
 
 def _members(session: Session, cell: Cell) -> list[Segment]:
-    """The segments fused in ``cell``: mapped ones near it, and those still detecting whose
-    map stage stored their lines."""
-    near = fusion_repo.near_box(session, cell.box(MARGIN_DEG), [Status.MAPPED, Status.DETECTING])
-    ready = fusion_repo.with_lines(session, [s.id for s in near], PIPELINE_VERSION)
-    return [s for s in near if s.status == Status.MAPPED or s.id in ready]
+    """The segments fused in ``cell``: those mapped or still being fused whose stored lines
+    come near it."""
+    return fusion_repo.members(session, cell.key, [Status.MAPPED, Status.DETECTING])
 
 
-def _key(segments: list[Segment]) -> list[tuple[str, str]]:
-    return [(s.id, s.updated_at.isoformat()) for s in segments]
+def _key(session: Session, segments: list[Segment]) -> list[tuple[str, int]]:
+    """What a cell's fusion depends on: its segments and their lines (not their status or
+    ``updated_at``, which move as they are marked mapped or touched by the reconciler)."""
+    lines = fusion_repo.lines_keys(session, [s.id for s in segments], PIPELINE_VERSION)
+    return [(s.id, lines.get(s.id, 0)) for s in segments]
 
 
 def _read(session: Session, cell: Cell) -> _CellRead:
     segs = _members(session, cell)
-    ids, enu = [s.id for s in segs], cell.enu()
-    stored = fusion_repo.traversal_lines(session, ids, PIPELINE_VERSION)
-    verdicts = fusion_repo.verdicts(session, ids)
-    metas = {}
-    for s in segs:
-        trav = rows.traversal(s, verdicts.get(s.id))
-        metas[s.id] = dataclasses.replace(trav, path=rows.to_enu(enu, s.path) if s.path else None)
+    enu, cfg = cell.enu(), FusionConfig()
+    verdicts = fusion_repo.verdicts(session, [s.id for s in segs])
+    metas = {s.id: rows.traversal(s, verdicts.get(s.id)) for s in segs}
+    # Only the most recent are fused, so only theirs are read (``fusion.cells.latest``).
+    chosen = {t.segment_id for t in latest(list(metas.values()), cfg.cell_traversals)}
+    travs = [
+        dataclasses.replace(metas[s.id], path=rows.to_enu(enu, s.path) if s.path else None)
+        for s in segs
+        if s.id in chosen
+    ]
+    stored = fusion_repo.traversal_lines(session, sorted(chosen), PIPELINE_VERSION)
     lines = {k: [rows.line_of(r, enu) for r in v] for k, v in stored.items()}
-    todo = [s for s in segs if s.id not in stored]
-    obs = fusion_repo.observations(session, [s.id for s in todo], PIPELINE_VERSION) if todo else []
-    by_segment: dict[str, list] = {}
-    for o in obs:
-        by_segment.setdefault(o.segment_id, []).append(o)
-    missing = []
-    for seg in todo:
-        if by_segment.get(seg.id):
-            local = rows.anchor([seg])
-            missing.append((rows.with_lanes(metas[seg.id], seg, by_segment[seg.id], local), local))
-    return _CellRead(cell, _key(segs), list(metas.values()), lines, missing)
+    return _CellRead(cell, _key(session, segs), travs, lines)
 
 
-def _compute(read: _CellRead, settings: Settings):
-    """The new traversal-line rows and the cell's map lanes (with their sources)."""
+def _compute(read: _CellRead, settings: Settings) -> list:
+    """The cell's map lanes, each with the segments it came from."""
     cfg, cell, enu = FusionConfig(), read.cell, read.cell.enu()
-    new_rows = []
-    for trav, local in read.missing:
-        made = rows.line_rows(traversal_lines(trav, cfg), local, PIPELINE_VERSION)
-        new_rows += made
-        read.lines[trav.segment_id] = [rows.line_of(r, enu) for r in made]
     box = cell.enu_box()
     cut = {k: cut_lines(v, box) for k, v in read.lines.items()}
-    travs = latest([cut_path(t, box) for t in read.traversals if cut.get(t.segment_id)],
-                   cfg.cell_traversals)  # fmt: skip
+    travs = [cut_path(t, box) for t in read.traversals if cut.get(t.segment_id)]
     lanes = []
     if travs:
         result = fuse(travs, cfg, lines={t.segment_id: cut[t.segment_id] for t in travs})
         for ln in outside_zones(result.lanes, enu, settings.privacy_zones):
             pieces = rows.map_lanes(ln, enu, settings, cell)
             lanes += [(row, list(ln.segment_ids)) for row in pieces]
-    return new_rows, lanes
+    return lanes
 
 
 def _identities(old: list[tuple[int, str]], lanes, enu: LocalENU) -> dict[int, int]:
@@ -126,16 +114,15 @@ def _identities(old: list[tuple[int, str]], lanes, enu: LocalENU) -> dict[int, i
 def refuse_cell(ctx: WorkerContext, cell: Cell) -> int:
     """Fuses ``cell`` again: read in one short transaction, computed outside any (SQLite's
     write lock is not held while it runs), written in another after checking that the cell's
-    segments are still what was read. Returns the lanes written."""
+    segments and their lines are still what was read. Returns the lanes written."""
     for _ in range(ATTEMPTS):
         with unit_of_work(ctx.sessions) as s:
             read = _read(s, cell)
-        new_rows, lanes = _compute(read, ctx.settings)
+        lanes = _compute(read, ctx.settings)
         with unit_of_work(ctx.sessions) as s:
             fusion_repo.lock(s)
-            if _key(_members(s, cell)) != read.key:
-                continue  # a segment there was fused or changed meanwhile: read again
-            fusion_repo.store_traversal_lines(s, new_rows)
+            if _key(s, _members(s, cell)) != read.key:
+                continue  # a segment came, went or changed its lines meanwhile: read again
             old = fusion_repo.cell_lanes(s, cell.key)
             keep = _identities(fusion_repo.lane_geometries(s, old), lanes, cell.enu())
             fusion_repo.replace_lanes(s, old, lanes, keep)
@@ -145,45 +132,62 @@ def refuse_cell(ctx: WorkerContext, cell: Cell) -> int:
     raise AreaChangedError(f"cell {cell.key} kept changing while it was fused")
 
 
-def _own_cells(ctx: WorkerContext, segment_id: str) -> list[Cell] | None:
-    """The segment's lines made (once) and stored; the cells they come near. None where the
-    segment is gone or not waiting for fusion."""
+def _waiting(s: Session, segment_id: str) -> Segment | None:
+    """The segment, its row locked (and fusion's lock held), where it still waits for
+    fusion; None where it is gone or has moved on (deleted, failed, mapped)."""
+    fusion_repo.lock(s)
+    seg = repo.get(s, segment_id, lock=True)
+    return seg if seg is not None and seg.status == Status.DETECTING else None
+
+
+def _own_cells(ctx: WorkerContext, segment_id: str) -> tuple[list[Cell], int] | None:
+    """The segment's lines made (once, stored) and the cells they come near (stored with
+    them); returns those cells and the first row id of its lines (0: it has none). None
+    where the segment is gone or not waiting for fusion."""
+    made, trav = None, None
     with unit_of_work(ctx.sessions) as s:
         seg = repo.get(s, segment_id)
         if seg is None or seg.status != Status.DETECTING:
             return None
         stored = fusion_repo.traversal_lines(s, [segment_id], PIPELINE_VERSION).get(segment_id)
-        trav = local = None
+        coords = [r.coordinates for r in stored or []]
         if stored is None and seg.min_lon is not None:
             obs = fusion_repo.observations(s, [segment_id], PIPELINE_VERSION)
             verdict = fusion_repo.verdicts(s, [segment_id]).get(segment_id)
             local = rows.anchor([seg])
             trav = rows.with_lanes(rows.traversal(seg, verdict), seg, obs, local) if obs else None
     if stored is None:
-        stored = []
+        made = []
         if trav is not None:
-            stored = rows.line_rows(traversal_lines(trav, FusionConfig()), local, PIPELINE_VERSION)
-        with unit_of_work(ctx.sessions) as s:
-            seg = repo.get(s, segment_id)
-            if seg is None or seg.status != Status.DETECTING:
-                return None
-            fusion_repo.store_traversal_lines(s, stored)
-    if not stored:
-        return []
-    pts = np.concatenate([np.asarray(json.loads(r.coordinates)).reshape(-1, 3) for r in stored])
-    return cells_near(pts[:, 0], pts[:, 1])
+            made = rows.line_rows(traversal_lines(trav, FusionConfig()), local, PIPELINE_VERSION)
+        coords = [r.coordinates for r in made]
+    cells = []
+    if coords:
+        pts = np.concatenate([np.asarray(json.loads(c)).reshape(-1, 3) for c in coords])
+        cells = cells_near(pts[:, 0], pts[:, 1])
+    with unit_of_work(ctx.sessions) as s:
+        if _waiting(s, segment_id) is None:
+            return None
+        if made is not None:
+            fusion_repo.store_lines(s, segment_id, made, [c.key for c in cells])
+        else:
+            fusion_repo.store_cells(s, segment_id, [c.key for c in cells])
+        first = fusion_repo.lines_keys(s, [segment_id], PIPELINE_VERSION).get(segment_id, 0)
+    return cells, first
 
 
 def run_fusion(ctx: WorkerContext, segment_id: str) -> str:
-    """Fuses every cell the segment's lines came near, then marks it mapped."""
-    cells = _own_cells(ctx, segment_id)
-    for cell in cells or []:
+    """Fuses every cell the segment's lines came near, then marks it mapped (unless it moved
+    on meanwhile, or its lines were made anew by a later run: that run maps it)."""
+    own = _own_cells(ctx, segment_id)
+    for cell in own[0] if own else []:
         refuse_cell(ctx, cell)
     with unit_of_work(ctx.sessions) as s:
-        seg = repo.get(s, segment_id)
-        if seg is None:
-            return "missing"
-        if cells is None or seg.status != Status.DETECTING:
+        seg = _waiting(s, segment_id)
+        if seg is None or own is None:
+            seg = repo.get(s, segment_id)
+            return "missing" if seg is None else seg.status
+        if fusion_repo.lines_keys(s, [segment_id], PIPELINE_VERSION).get(segment_id, 0) != own[1]:
             return seg.status
         repo.set_status(s, seg.id, Status.MAPPED, seg.stage_total, seg.stage_total)
     return Status.MAPPED

@@ -20,6 +20,7 @@ from mapping_service.core.queue import (
     REFUSE_TASK,
 )
 from mapping_service.core.tables import utcnow
+from mapping_service.map import fusion_repository as fusion_repo
 from mapping_service.segments import repository as repo
 from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.calibration_stage import run_calibration
@@ -41,12 +42,18 @@ NEXT_TASK = {
 
 
 def _fail(ctx: WorkerContext, segment_id: str, reason: str) -> str:
+    """Fails the segment with ``reason``. Where fusion had stored its lines (they count in
+    their cells from then on), they go, and those cells are fused again without them."""
     with unit_of_work(ctx.sessions) as s:
+        fusion_repo.lock(s)
         seg = repo.get(s, segment_id, lock=True)
         if seg is None or seg.status in FINAL:  # deleted (or finished) under the stage
             return "missing" if seg is None else seg.status
         log.warning("segment failed: %s", reason)
         repo.set_status(s, segment_id, Status.FAILED, error=reason)
+        cells = fusion_repo.drop_lines(s, [segment_id])
+    for cell in cells:
+        ctx.dispatcher.send(REFUSE_TASK, cell)
     return Status.FAILED
 
 

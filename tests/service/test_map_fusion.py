@@ -1,7 +1,7 @@
 """Fusion through the database: segments' observations (as the lane worker writes them)
 fused as each segment arrives; the published map is the same whatever the order, a lane
 one device saw is not published, and deleting a contributor's data removes their lanes at
-once and fuses the area again from the others."""
+once and fuses their cells again from the others."""
 
 from __future__ import annotations
 
@@ -92,7 +92,8 @@ def test_the_map_is_the_same_in_any_order_and_published_after_three(service):
         with service.sessions() as s:
             s.execute(text("DELETE FROM map_lane_sources"))
             s.execute(text("DELETE FROM map_lanes"))
-            s.execute(text("DELETE FROM traversal_lines"))  # each counts once it is fused
+            s.execute(text("DELETE FROM segment_cells"))  # each counts once it is fused
+            s.execute(text("DELETE FROM traversal_lines"))
             s.execute(text("UPDATE segments SET status = 'detecting'"))
             s.commit()
         for k, seg_id in enumerate(order, 1):
@@ -176,10 +177,8 @@ def test_fusion_reads_again_when_its_area_changes_while_it_computes(service, mon
 
     def compute(area, settings):
         seen.append([k for k, _ in area.key])
-        if len(seen) == 1:  # meanwhile another worker maps b, beside a
-            with service.sessions() as s:
-                s.execute(text("UPDATE segments SET status = 'mapped' WHERE id = :i"), {"i": b})
-                s.commit()
+        if len(seen) == 1:  # meanwhile another worker starts fusing b, beside a
+            assert map_fusion_job._own_cells(service.ctx, b) is not None
         return real(area, settings)
 
     monkeypatch.setattr(map_fusion_job, "_compute", compute)

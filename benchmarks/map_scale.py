@@ -113,11 +113,15 @@ def main() -> int:
             print(f"  {k + 1} uploads, road {front_km:.1f} km, {seconds:.2f} s", flush=True)
     rows = []
     fronts = np.array([d["front_km"] for d in done])
+    warm = int(np.sum(fronts <= fronts[0]))
     for c in CHECKPOINTS_KM:
         if c > args.km + 1e-9:
             continue
-        k = int(np.argmin(np.abs(fronts - c)))
-        near = done[max(0, k - WINDOW // 2) : k + WINDOW // 2 + 1]
+        k = int(np.flatnonzero(fronts <= fronts[np.argmin(np.abs(fronts - c))])[-1])
+        # The uploads around it; the first ones, which build the first kilometre from an
+        # empty map, are in none.
+        lo = max(0, min(max(k - WINDOW // 2, warm), len(done) - WINDOW))
+        near = done[lo : lo + WINDOW]
         rows.append({
             "road_km": c,
             "uploads": k + 1,
@@ -135,7 +139,8 @@ def main() -> int:
         return 0
     print(f"\n{args.drives} drives of {args.duration_s:g} s by {args.vehicles} vehicles along a "
           f"{args.km:g} km road, fitted detector noise, embedded database; fusion time of "
-          f"each upload (median over the {WINDOW} uploads around each size)\n")  # fmt: skip
+          f"each upload (median over the {WINDOW} uploads around each size; the {warm} that "
+          f"build the first km from an empty map are left out)\n")  # fmt: skip
     print("| mapped road | uploads so far | fusion per upload (median) | p90 | memory (RSS) |")
     print("|---|---|---|---|---|")
     for r in rows:

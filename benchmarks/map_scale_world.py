@@ -35,15 +35,18 @@ def growing_fleet(
     world: World, drives: int, vehicles: int, duration_s: float, first_km: float, seed: int
 ) -> list[tuple[SegmentPlan, float]]:
     """``drives`` segments of ``duration_s`` by ``vehicles`` vehicles, each with the length
-    of road mapped once it is in (km, growing evenly from ``first_km`` to the whole road):
+    of road mapped once it is in (km): the first ``first_km`` is driven as often as every
+    later kilometre will be before the front moves, then it grows evenly to the whole road;
     each drive starts within the last kilometre before that front, in either direction."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5CA1E]))
     fleet = [generate_vehicle(rng, i, 480, 320) for i in range(vehicles)]
     length = world.centreline.length - 2 * END_M
     reach = duration_s * world.preset.speed_mps[1] * 1.1 + 10.0
+    warm = max(1, round(drives * first_km * 1000.0 / length))
     out = []
     for k in range(drives):
-        front = first_km * 1000.0 + (length - first_km * 1000.0) * k / max(drives - 1, 1)
+        grown = max(k - warm + 1, 0) / max(drives - warm, 1)
+        front = first_km * 1000.0 + (length - first_km * 1000.0) * grown
         start = END_M + rng.uniform(max(front - reach - 1000.0, 0.0), max(front - reach, 1.0))
         direction = int(rng.choice([-1, 1]))
         s_start = start if direction > 0 else start + reach

@@ -96,7 +96,7 @@ class Segment(Base):
     updated_at: Mapped[datetime] = mapped_column(UtcDateTime(), default=utcnow)
     #: Where the vehicle drove, GeoJSON coordinates (set with the observations).
     path: Mapped[str | None] = mapped_column(Text)
-    #: The box its lane observations cover (set with them), for finding overlapping segments.
+    #: The box its lane observations cover (set with them).
     min_lon: Mapped[float | None] = mapped_column(Float)
     min_lat: Mapped[float | None] = mapped_column(Float)
     max_lon: Mapped[float | None] = mapped_column(Float)

@@ -1,8 +1,8 @@
 """Privacy zones: circles around given points (a home, a depot) inside which nothing from a
 trace is published. Fused lanes are cut at each zone's edge before they are stored, so the
 map, its tiles and its exports never hold a point inside one. Configured as
-``LANEMAP_PRIVACY_ZONES='[{"lat": 52.1, "lon": 5.1, "radius_m": 200}]'``; after a change, an
-area's lanes follow at its next fusion."""
+``LANEMAP_PRIVACY_ZONES='[{"lat": 52.1, "lon": 5.1, "radius_m": 200}]'``; after a change, a
+map cell's lanes follow at its next fusion."""
 
 from __future__ import annotations
 

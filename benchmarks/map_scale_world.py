@@ -1,5 +1,6 @@
-"""The road network of ``benchmarks/map_scale.py``: one long rural road (a preset's world with
-its centreline drawn ``length_m`` long; no scenery is needed without rendering), and a fleet
+"""The road of ``benchmarks/map_scale.py``: one long rural road (a preset's world with its
+centreline drawn ``length_m`` long and unrolled; no scenery is needed without rendering),
+connected from end to end, so that fusing by connected areas would fuse all of it; and a fleet
 whose drives move out along it as the map grows, so that every stretch is driven about as
 often and the mapped road grows from 1 km to its whole length. Nothing here is rendered."""
 
@@ -9,6 +10,8 @@ from dataclasses import replace
 from datetime import timedelta
 
 import numpy as np
+from scipy.integrate import cumulative_trapezoid
+from scipy.ndimage import uniform_filter1d
 
 from sim.recorder import START, SegmentPlan
 from sim.renderer import random_lighting
@@ -20,6 +23,8 @@ from sim.world import World, generate_world
 
 #: Kept clear at both ends of the road (m): a drive's view must not run off it.
 END_M = 120.0
+#: The drawn road's heading is taken relative to its mean over this length (m).
+UNROLL_M = 800.0
 
 
 def long_world(seed: int, length_m: float, preset: str = "rural") -> World:
@@ -27,7 +32,16 @@ def long_world(seed: int, length_m: float, preset: str = "rural") -> World:
     its scenery and traffic, stays that of the short road: unused without rendering)."""
     world = generate_world(seed, preset)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x10A6]))
-    centre = generate_centreline(rng, replace(world.preset.road, length=length_m))
+    drawn = generate_centreline(rng, replace(world.preset.road, length=length_m))
+    # Unrolled: the heading less its mean over UNROLL_M, so that the road keeps its bends but
+    # goes on across the country instead of coiling back over itself (a new stretch of road
+    # is new map, as the benchmark means it).
+    step = float(drawn.s[1] - drawn.s[0])
+    heading = drawn.heading - uniform_filter1d(drawn.heading, int(UNROLL_M / step), mode="nearest")
+    heading += drawn.heading[0]
+    x = cumulative_trapezoid(np.cos(heading), drawn.s, initial=0.0)
+    y = cumulative_trapezoid(np.sin(heading), drawn.s, initial=0.0)
+    centre = replace(drawn, x=x, y=y, heading=heading, curvature=np.gradient(heading, step))
     return replace(world, centreline=centre, limits=inner_limits(centre), traffic=[])
 
 

@@ -5,19 +5,16 @@ so that readers paging the map, and anyone who stored a lane's id, see the same 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from geometry.polyline import (
-    bounding_box,
-    boxes_near,
-    point_to_polyline_distance,
-    resample_by_arc_length,
-)
+from geometry.polyline import bounding_box, boxes_near, resample_by_arc_length
 
 #: A new lane continues an old one where at least this share of the shorter one's length
 #: lies within ``NEAR_M`` of the other.
 MIN_SHARED = 0.5
 NEAR_M = 1.0
 SAMPLE_M = 1.0
+TREE_M = 0.2
 
 
 def _shared(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
@@ -27,7 +24,8 @@ def _shared(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     short, other = (pa, pb) if len(pa) <= len(pb) else (pb, pa)
     if len(short) < 2 or len(other) < 2:
         return 0.0, np.inf
-    d = point_to_polyline_distance(short, other)
+    # To the other line's points every TREE_M: within TREE_M / 2 of the distance to the line.
+    d, _ = cKDTree(resample_by_arc_length(other, TREE_M)).query(short)
     near = d <= NEAR_M
     return float(near.mean()), float(np.median(d[near])) if near.any() else np.inf
 

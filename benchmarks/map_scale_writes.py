@@ -14,15 +14,10 @@ from geometry.geodesy import LocalENU
 from mapping_service.core.database import unit_of_work
 from mapping_service.core.settings import PIPELINE_VERSION
 from mapping_service.core.tables import Calibration, Contributor, LaneObservation, MapLane, Segment
+from mapping_service.map.fusion_rows import to_geojson
 from mapping_service.segments import repository as repo
 
 DETECTED_FPS = 2.0
-
-
-def _coordinates(enu: LocalENU, points: np.ndarray) -> tuple[str, np.ndarray]:
-    lon_lat_h = enu.geodetic_from_enu(points)[:, [1, 0, 2]]
-    coords = [[round(x, 7), round(y, 7), round(h, 3)] for x, y, h in lon_lat_h.tolist()]
-    return json.dumps(coords, separators=(",", ":")), lon_lat_h
 
 
 def write_segment(sessions, trav: Traversal, enu: LocalENU) -> None:
@@ -44,7 +39,8 @@ def write_segment(sessions, trav: Traversal, enu: LocalENU) -> None:
                           verdict="calibrated", result={}))  # fmt: skip
         rows = []
         for j, lane in enumerate(trav.lanes):
-            coords, geo = _coordinates(enu, lane.points)
+            coords, lat_lon_h = to_geojson(enu, lane.points)
+            geo = lat_lon_h[:, [1, 0, 2]]
             rows.append(LaneObservation(
                 segment_id=trav.segment_id, pipeline_version=PIPELINE_VERSION,
                 frame_index=lane.frame_index, lane_index=j, contributor_id=trav.contributor_id,
@@ -55,7 +51,7 @@ def write_segment(sessions, trav: Traversal, enu: LocalENU) -> None:
             ))  # fmt: skip
         s.flush()
         repo.replace_observations(
-            s, trav.segment_id, PIPELINE_VERSION, rows, _coordinates(enu, trav.path)[0]
+            s, trav.segment_id, PIPELINE_VERSION, rows, to_geojson(enu, trav.path)[0]
         )
 
 

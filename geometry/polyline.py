@@ -151,9 +151,14 @@ def pieces_outside_circles(
     # A stretch between consecutive points is outside where its midpoint is.
     mids = (dense[:-1, :2] + dense[1:, :2]) / 2
     dist = np.linalg.norm(mids[:, None, :] - centres[None], axis=2)
-    outside = np.all(dist > radii[None], axis=1)
+    return _kept_runs(dense, np.all(dist > radii[None], axis=1))
+
+
+def _kept_runs(dense: np.ndarray, kept: np.ndarray) -> list[np.ndarray]:
+    """The pieces of ``dense`` over each run of kept stretches (``kept[i]``: the stretch from
+    point i to i + 1)."""
     pieces, start = [], None
-    for i, ok in enumerate(np.append(outside, False)):
+    for i, ok in enumerate(np.append(kept, False)):
         if ok and start is None:
             start = i
         elif not ok and start is not None:
@@ -190,12 +195,4 @@ def pieces_inside_box(points: np.ndarray, box) -> list[np.ndarray]:
     keys = np.concatenate([np.arange(len(p), dtype=float), seg + t])
     dense = np.concatenate([p, a[seg] + t[:, None] * d[seg]])[np.argsort(keys, kind="stable")]
     # A stretch between consecutive points is inside where its midpoint is.
-    ok = np.append(inside((dense[:-1] + dense[1:]) / 2), False)
-    pieces, start = [], None
-    for i, good in enumerate(ok):
-        if good and start is None:
-            start = i
-        elif not good and start is not None:
-            pieces.append(dense[start : i + 1])
-            start = None
-    return pieces
+    return _kept_runs(dense, inside((dense[:-1] + dense[1:]) / 2))

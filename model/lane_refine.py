@@ -3,7 +3,7 @@ of paint, searched for in the full-resolution frame and lifted back into 3D with
 
 The network sees a 256x160 copy of the frame; a 15 cm line 20 m ahead is about a pixel wide
 there and several in a 1280x720 frame. Along a proposal, every ``STEP_M`` from ``NEAR_M`` to
-``MAX_RANGE_M`` ahead (below its first point it is extended straight), the image row through
+``MAX_RANGE_M`` ahead (beyond its ends it is extended straight), the image row through
 each sample's projection is searched for the strongest ridge: a band as wide as the paint
 should be at that distance, brighter than the road on both sides by at least
 ``MIN_CONTRAST`` grey levels, its centre found to a sub-pixel by a parabola. Each ridge is
@@ -17,7 +17,8 @@ both ends), and refits the correction as a smooth piecewise-linear function of d
 (knots every ``KNOT_M``) through the ridges that agree with it; a ridge joins only while the
 run of ridges has no gap longer than ``MAX_GAP_M`` (a dashed line's gaps are shorter). So a
 proposal that drifts off a curving line far ahead is brought back onto it wherever the paint
-can be followed, and a lane the network starts late is extended down to the nearest paint.
+can be followed, and a lane the network starts late or ends early is extended along the
+paint it can follow.
 Beyond the followed run the correction is held at its last value. Heights near the car are
 taken from the ground plane the wheels stand on, blended into the network's own over
 ``FLAT_M``. Kerbs carry no paint and are left as they are.
@@ -133,23 +134,33 @@ def refine_lane(
     if lane.category in KERB_CATEGORIES or len(lane.points) < 2:
         return lane
     pts = lane.points
-    y = np.arange(NEAR_M, min(pts[-1, 1], MAX_RANGE_M) + 1e-9, STEP_M)
+    y = np.arange(NEAR_M, MAX_RANGE_M + 1e-9, STEP_M)
     if len(y) < MIN_SUPPORT:
         return lane
-    slope = (pts[1] - pts[0]) / max(pts[1, 1] - pts[0, 1], 1e-6)  # the straight extension
-    below = y < pts[0, 1]
-    x = np.where(below, pts[0, 0] + slope[0] * (y - pts[0, 1]), np.interp(y, pts[:, 1], pts[:, 0]))
-    z = np.where(below, pts[0, 2] + slope[2] * (y - pts[0, 1]), np.interp(y, pts[:, 1], pts[:, 2]))
+    slope0 = (pts[1] - pts[0]) / max(pts[1, 1] - pts[0, 1], 1e-6)  # the straight extensions
+    slope1 = (pts[-1] - pts[-2]) / max(pts[-1, 1] - pts[-2, 1], 1e-6)
+    below, above = y < pts[0, 1], y > pts[-1, 1]
+    x, z = (
+        np.where(
+            below,
+            pts[0, c] + slope0[c] * (y - pts[0, 1]),
+            np.where(
+                above, pts[-1, c] + slope1[c] * (y - pts[-1, 1]), np.interp(y, pts[:, 1], pts[:, c])
+            ),
+        )
+        for c in (0, 2)
+    )
     ev = _Evidence(row_sums, K, T_cam_from_ego, y, x, _flattened(y, z))
-    first = np.flatnonzero(~below & (y <= pts[0, 1] + ACQUIRE_M))
+    first = np.flatnonzero(~below & ~above & (y <= pts[0, 1] + ACQUIRE_M))
     ys, ds = ev.search(first, np.zeros(len(first)), SEARCH_M)
     line = robust_line(ys, ds, MIN_SUPPORT, MAX_SPREAD_M) if len(ys) >= MIN_SUPPORT else None
     if line is None:
         return lane
-    lo, knots, values = _follow(ev, ys, ds, line)
-    start = min(pts[0, 1], max(lo, NEAR_M))
-    near = y[(y >= start) & (y < pts[0, 1])]
-    out = np.concatenate([np.stack([np.interp(near, y, x), near, np.interp(near, y, z)], 1), pts])
+    lo, hi, knots, values = _follow(ev, ys, ds, line)
+    near = y[(y >= min(pts[0, 1], max(lo, NEAR_M))) & below]
+    far = y[above & (y <= hi)]
+    ext = lambda t: np.stack([np.interp(t, y, x), t, np.interp(t, y, z)], 1)  # noqa: E731
+    out = np.concatenate([ext(near), pts, ext(far)])
     out[:, 0] += np.interp(out[:, 1], knots, np.clip(values, -MAX_SHIFT_M, MAX_SHIFT_M))
     out[:, 2] = _flattened(out[:, 1], out[:, 2])
     return replace(lane, points=out)
@@ -181,7 +192,7 @@ def _follow(ev: _Evidence, ys: np.ndarray, ds: np.ndarray, line: tuple[float, fl
         knots = knots_over(lo, hi, KNOT_M)
         if inside.sum() >= MIN_SUPPORT and hi > lo:
             values = smooth_fit(ys[inside], ds[inside], knots, SMOOTH)
-    return lo, knots, values
+    return lo, hi, knots, values
 
 
 def _flattened(y: np.ndarray, z: np.ndarray) -> np.ndarray:

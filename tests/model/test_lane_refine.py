@@ -1,5 +1,6 @@
 """The second stage: a proposal beside a painted line moves onto it, follows it where it curves
-away from a straight proposal, and reaches down to the paint near the car; one on bare road,
+away from a straight proposal, and reaches down to the paint near the car and on past the
+proposal's end; one on bare road,
 and a kerb, stay where they are."""
 
 import numpy as np
@@ -46,6 +47,8 @@ def test_a_proposal_beside_the_paint_moves_onto_it():
     near = moved.points[moved.points[:, 1] <= 40]
     assert np.abs(near[:, 0] - LINE_X).max() < 0.05
     assert set(lane(0).points[:, 1]) <= set(moved.points[:, 1])  # every proposed point stays
+    assert moved.points[-1, 1] > 70  # followed on past the proposal's end (55 m)
+    assert np.abs(moved.points[:, 0] - LINE_X).max() < 0.1
 
 
 def test_a_straight_proposal_follows_the_line_where_it_curves_away():

@@ -49,7 +49,8 @@ def smooth_fit(ys: np.ndarray, ds: np.ndarray, knots: np.ndarray, smooth: float)
     for j in range(n - 2):
         A[len(ys) + j, j : j + 3] = smooth * np.array([1.0, -2.0, 1.0])
     b = np.concatenate([ds, np.zeros(n - 2)])
-    return np.linalg.lstsq(A, b, rcond=None)[0]
+    # The normal equations (tiny systems: a lstsq call costs several times more here).
+    return np.linalg.solve(A.T @ A + 1e-9 * np.eye(n), A.T @ b)
 
 
 def run_extent(ys: np.ndarray, lo: float, hi: float, max_gap_m: float) -> tuple[float, float]:

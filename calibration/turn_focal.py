@@ -38,6 +38,8 @@ MIN_TRACKS = 12  # features a pair needs for its yaw to be measured
 ROBUST_PX = 0.3  # scale of the pseudo-Huber loss on the flow's off-radial residual
 MAX_YAW = 0.3  # rad per pair searched either way
 STRAIGHT_RZ = 0.004  # rad per pair: a GPS turn below this is driving straight
+FAR_ROWS = 0.03  # of the image height: features above the focus of expansion plus this are far
+REFINE_REACH = (0.005, 0.25)  # rad and share of the convex fit's yaw the robust refit may move
 
 
 @dataclass(frozen=True)
@@ -97,20 +99,49 @@ def vertical_axis(camera: PinholeCamera, foe_px: np.ndarray) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
+def far_features(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray):
+    """The tracks at and above the horizon (far away: their flow is nearly all rotation),
+    where a pair has ``MIN_TRACKS`` of them; else all."""
+    far = target_px[:, 1] < foe_px[1] + FAR_ROWS * camera.height
+    return (target_px[far], source_px[far]) if far.sum() >= MIN_TRACKS else (target_px, source_px)
+
+
 def pair_yaw(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray) -> float:
     """How far (rad, left positive) the vehicle turned between the frames, at ``camera``'s
-    focal length: the yaw whose flow model best explains the tracked features."""
+    focal length: the yaw whose flow model best explains the tracked features.
+
+    Two things bias it towards no turn at all, both measured on the held-out sweep's hill
+    segments against the simulator's poses (at the true focal length the image turned 5-8 %
+    less than the car): features that do not move with the world (a car ahead, the bonnet,
+    glare), which a convex loss lets pull the yaw towards zero, and the road's own features
+    near the car, whose large radial flow and perspective stretch track a few per cent short.
+    So the yaw is measured on the far features only (``far_features``) and refined with a
+    redescending loss (Cauchy) from the convex fit."""
+    return yaw_fit(*far_features(target_px, source_px, camera, foe_px), camera, foe_px)[0]
+
+
+def yaw_fit(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray):
+    """The yaw (rad) of ``pair_yaw`` on the features given, and its robust cost."""
     axis = vertical_axis(camera, foe_px)
 
-    def loss(psi: float) -> float:
+    def residual(psi: float) -> np.ndarray:
         moved = _rotated(target_px, camera, -psi * axis)
         foe = _rotated(foe_px[None], camera, -0.5 * psi * axis)[0]
-        r = off_radial(source_px, moved, foe) / ROBUST_PX
+        return off_radial(source_px, moved, foe) / ROBUST_PX
+
+    def convex(psi: float) -> float:
+        r = residual(psi)
         return float(np.sum(np.sqrt(1.0 + r * r) - 1.0))
 
+    def redescending(psi: float) -> float:
+        return float(np.sum(np.log1p(residual(psi) ** 2)))
+
     opts = {"xatol": 1e-5}
-    best = minimize_scalar(loss, bounds=(-MAX_YAW, MAX_YAW), method="bounded", options=opts)
-    return float(best.x)
+    start = minimize_scalar(convex, bounds=(-MAX_YAW, MAX_YAW), method="bounded", options=opts).x
+    reach = REFINE_REACH[0] + REFINE_REACH[1] * abs(start)
+    bounds = (max(-MAX_YAW, start - reach), min(MAX_YAW, start + reach))
+    best = minimize_scalar(redescending, bounds=bounds, method="bounded", options=opts)
+    return float(best.x), float(best.fun)
 
 
 def focal_from_turns(

@@ -81,3 +81,14 @@ def test_per_pair_focal_lengths_round_a_simulated_corner(corner):
     errors = np.abs(found.f_hat[turning] / f_true - 1.0)
     assert turning.sum() >= 20 and np.isfinite(errors).mean() > 0.9
     assert np.nanmedian(errors) < 0.06
+
+
+def test_road_features_that_track_short_do_not_shrink_the_turn():
+    # Measured on the simulator's hills: the road's features near the car track a few per
+    # cent short of their true flow. Fitted on all features, a 10 % shortfall below the horizon
+    # made the yaw 8 % short; the far features alone give the turn.
+    yaw = 0.06
+    target, source, foe = scene_pair(yaw)
+    near = target[:, 1] > foe[1] + 0.05 * CAMERA.height
+    source[near] = target[near] + 0.9 * (source[near] - target[near])
+    assert pair_yaw(target, source, CAMERA, foe) == pytest.approx(yaw, rel=0.01)

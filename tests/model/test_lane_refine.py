@@ -1,7 +1,7 @@
 """The second stage: a proposal beside a painted line moves onto it, follows it where it curves
 away from a straight proposal, and reaches down to the paint near the car and on past the
-proposal's end; one on bare road,
-and a kerb, stay where they are."""
+proposal's end; a painted proposal on bare road is dropped, two on the same paint become one,
+and a kerb stays where it is."""
 
 import numpy as np
 
@@ -75,8 +75,16 @@ def test_a_lane_that_starts_late_reaches_down_to_the_paint_with_ground_heights_n
     assert pts[-1, 2] == 0.05  # the network's own height far ahead
 
 
-def test_a_proposal_on_bare_road_and_a_kerb_stay_put():
+def test_a_painted_proposal_on_bare_road_is_dropped_and_a_kerb_stays_put():
     image = road_with_a_line(np.random.default_rng(1))
-    bare, kerb = refine_lanes(image, K, T, [lane(-3.0), lane(LINE_X + 0.35, category=20)])
-    assert np.array_equal(bare.points, lane(-3.0).points)
-    assert np.array_equal(kerb.points, lane(LINE_X + 0.35).points)
+    kerb = lane(LINE_X + 0.35, category=20)
+    (kept,) = refine_lanes(image, K, T, [lane(-3.0), kerb])
+    assert kept is kerb
+
+
+def test_two_proposals_on_the_same_paint_become_one():
+    image = road_with_a_line(np.random.default_rng(4))
+    near, nearer = lane(LINE_X + 0.35), lane(LINE_X - 0.2)
+    out = refine_lanes(image, K, T, [near, nearer])
+    assert len(out) == 1
+    assert np.abs(out[0].points[out[0].points[:, 1] <= 40, 0] - LINE_X).max() < 0.05

@@ -11,7 +11,7 @@ from the training set's, then calibrates each with the depth/pose checkpoint and
   AbsRel and delta<1.25 at metric scale (no median scaling: the network's own metres, and
   those scaled by the segment's GPS distance over the network's translation, as calibration
   uses them); camera height, pitch, roll and yaw-offset errors; seconds per segment, and the time to
-  calibrate one 60 s segment at 10 fps (every pair, no subsampling).
+  calibrate one 60 s segment at 10 fps (every pair, no subsampling; median of --long-runs).
 
     python benchmarks/calibration.py [--checkpoint PATH] [--segments 24] [--frames 200]
     python benchmarks/calibration.py --checkpoint RUN.pt --depth-only
@@ -108,6 +108,7 @@ def main() -> None:
     parser.add_argument("--segments", type=int, default=24)
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--long-frames", type=int, default=600, help="the timed long segment")
+    parser.add_argument("--long-runs", type=int, default=3, help="its timings (median printed)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument(
         "--depth-only", action="store_true", help="only the depth errors (e.g. of a run's epochs)"
@@ -184,9 +185,12 @@ def main() -> None:
         )
     folder = long_segment(Path(args.data), args.long_frames)
     frames, fps, _ = decode_video(folder / "video.mp4")
-    start = time.perf_counter()
-    calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"))
-    long_seconds = time.perf_counter() - start
+    times = []
+    for _ in range(args.long_runs):  # shared cores: one timing alone varies by a third
+        start = time.perf_counter()
+        calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"))
+        times.append(time.perf_counter() - start)
+    long_seconds = float(np.median(times))
     if args.json:
         print(json.dumps({"segments": rows, "long_segment_seconds": long_seconds}))
         return
@@ -250,7 +254,10 @@ def main() -> None:
         f"seconds per segment (median)        {median('seconds'):.1f} "
         f"({args.frames} frames at 10 fps, every pair)"
     )
-    print(f"one {len(frames) / fps:.0f} s segment at {fps:.0f} fps          {long_seconds:.1f} s")
+    print(
+        f"one {len(frames) / fps:.0f} s segment at {fps:.0f} fps          {long_seconds:.1f} s"
+        f" (median of {len(times)})"
+    )
 
 
 if __name__ == "__main__":

@@ -53,11 +53,6 @@ def focal_grid(width: int) -> np.ndarray:
     return np.exp(np.linspace(*np.log(np.multiply(GRID_WIDTHS, width)), GRID_SIZE))
 
 
-def _rotated(uv: np.ndarray, camera: PinholeCamera, rotvec: np.ndarray) -> np.ndarray:
-    rays = camera.backproject(uv, np.ones(len(uv))) @ so3_exp(rotvec).T
-    return camera.project(rays)[0]
-
-
 def off_radial(source_px, from_px, foe_px) -> np.ndarray:
     """Pixels by which each flow (from ``from_px`` to ``source_px``) misses the line through
     the focus of expansion: zero for pure forward motion."""
@@ -123,11 +118,14 @@ def pair_yaw(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray) ->
 def yaw_fit(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray):
     """The yaw (rad) of ``pair_yaw`` on the features given, and its robust cost."""
     axis = vertical_axis(camera, foe_px)
+    rays = camera.backproject(np.vstack([target_px, foe_px[None]]), np.ones(len(target_px) + 1))
+    f, c = np.array([camera.fx, camera.fy]), np.array([camera.cx, camera.cy])
 
     def residual(psi: float) -> np.ndarray:
-        moved = _rotated(target_px, camera, -psi * axis)
-        foe = _rotated(foe_px[None], camera, -0.5 * psi * axis)[0]
-        return off_radial(source_px, moved, foe) / ROBUST_PX
+        moved = rays[:-1] @ so3_exp(-psi * axis).T
+        foe = rays[-1] @ so3_exp(-0.5 * psi * axis).T
+        moved_px = f * moved[:, :2] / moved[:, 2:] + c
+        return off_radial(source_px, moved_px, f * foe[:2] / foe[2] + c) / ROBUST_PX
 
     def convex(psi: float) -> float:
         r = residual(psi)

@@ -29,8 +29,18 @@ def rot_z(angle: float) -> np.ndarray:
 
 
 def so3_exp(axis_angle: np.ndarray) -> np.ndarray:
-    """Rotation matrix of an axis-angle vector (direction = axis, norm = angle in radians)."""
-    return Rotation.from_rotvec(np.asarray(axis_angle, dtype=float)).as_matrix()
+    """Rotation matrix of an axis-angle vector (direction = axis, norm = angle in radians);
+    ``(N, 3)`` gives ``(N, 3, 3)``. One vector takes Rodrigues' formula directly (scipy's
+    general path costs tens of microseconds a call, which the calibration's inner loops feel)."""
+    w = np.asarray(axis_angle, dtype=float)
+    if w.shape != (3,):
+        return Rotation.from_rotvec(w).as_matrix()
+    angle = float(np.sqrt(w @ w))
+    if angle < 1e-12:
+        return np.eye(3)
+    x, y, z = w / angle
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:

@@ -74,3 +74,15 @@ def corner(tmp_path_factory) -> Path:
         out=tmp_path_factory.mktemp("corner"), preset="urban", seed=960, frames=60, depth=True
     )
     return simulate(req)[0]
+
+
+@pytest.fixture(scope="session")
+def town_drive(tmp_path_factory) -> Path:
+    """The ``corner`` drive carried on for 12 s: round the corner and then along the street
+    beyond it, long enough for the map. On the corner alone the detector's lanes are right only
+    in its last two seconds, which fusion (a line needs 6 detections, 3 s at the service's rate)
+    rightly does not map."""
+    req = SimulationRequest(
+        out=tmp_path_factory.mktemp("town"), preset="urban", seed=960, frames=120
+    )
+    return simulate(req)[0]

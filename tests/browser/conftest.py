@@ -50,7 +50,7 @@ class MappedService:
 
 
 @pytest.fixture(scope="session")
-def mapped(tmp_path_factory, corner):
+def mapped(tmp_path_factory, town_drive):
     """A live service with one segment mapped; one traversal publishes its lanes here. It
     lives through the session, so its workers listen on a Redis database index of their own
     (the other live tests use 13)."""
@@ -61,7 +61,7 @@ def mapped(tmp_path_factory, corner):
         LANEMAP_PUBLISH_MIN_DEVICES="1",
     )
     try:
-        client, seg_id = map_a_segment(env, corner, "web-cam")
+        client, seg_id = map_a_segment(env, town_drive, "web-cam")
         yield MappedService(client.url, client.key, client, seg_id, env)
         client.close()
     finally:

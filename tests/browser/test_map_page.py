@@ -77,12 +77,32 @@ def test_a_view_too_large_to_query_says_zoom_in(page, mapped):
     page.errors.clear()  # the browser logs the 400 answer itself
 
 
+def tools_box(page) -> dict:
+    return page.locator(".map-tools").bounding_box()
+
+
+def without_box(pixels: np.ndarray, page, boxes: list[dict]) -> np.ndarray:
+    """The map's pixels outside the on-screen ``boxes`` (the tools panel that floats over it)."""
+    canvas = page.locator("#map canvas").bounding_box()
+    scale = pixels.shape[1] / canvas["width"]
+    keep = np.ones(pixels.shape[:2], bool)
+    for b in boxes:
+        x0, y0 = (b["x"] - canvas["x"]) * scale, (b["y"] - canvas["y"]) * scale
+        x1, y1 = x0 + b["width"] * scale, y0 + b["height"] * scale
+        keep[
+            max(0, int(y0)) : max(0, int(np.ceil(y1))), max(0, int(x0)) : max(0, int(np.ceil(x1)))
+        ] = False
+    return pixels[keep][None]
+
+
 def test_lanes_can_be_coloured_by_confidence(page, mapped):
     open_map(page, mapped)
-    before = canvas_pixels(page)
+    before, tools_before = canvas_pixels(page), tools_box(page)
     page.select_option("#colour-by", "confidence")
     wait_until(page, "window.lanemap.mapState.idle")  # drawn in the new colours
-    after = canvas_pixels(page)
+    after, tools_after = canvas_pixels(page), tools_box(page)
+    # The panel over the map changes its size with its legend: only the map beside it counts.
+    before, after = (without_box(p, page, [tools_before, tools_after]) for p in (before, after))
     # The same lines, in other colours: the category palette is (nearly) gone.
     background = colour_share(before, ["#f4f3ef"], 6)
     assert abs(colour_share(after, ["#f4f3ef"], 6) - background) < 0.2 * (1 - background)

@@ -10,7 +10,6 @@ import json
 import signal
 
 import numpy as np
-import pytest
 from scipy.spatial import cKDTree
 from sqlalchemy import text
 
@@ -20,13 +19,13 @@ from tests.service.conftest import FAKE_DETECTOR
 from tests.service.live import LiveEnvironment, map_a_segment, start_api, wait_for
 
 
-def test_end_to_end_with_the_real_networks(live, corner):
+def test_end_to_end_with_the_real_networks(live, town_drive):
     # One traversal publishes nothing by default; here one is enough to find it on the map.
     env = live(LANEMAP_PUBLISH_MIN_TRAVERSALS="1", LANEMAP_PUBLISH_MIN_DEVICES="1")
-    client, seg_id = map_a_segment(env, corner, "e2e-cam")
+    client, seg_id = map_a_segment(env, town_drive, "e2e-cam")
     own = client.http.get(f"/segments/{seg_id}/lanes").json()["features"]
     assert own, "the real detector found no lane in the whole segment"
-    track = [line.split(",") for line in (corner / "gps.csv").read_text().splitlines()[1:]]
+    track = [line.split(",") for line in (town_drive / "gps.csv").read_text().splitlines()[1:]]
     lats, lons = [float(r[1]) for r in track], [float(r[2]) for r in track]
     box = f"{min(lons) - 0.001},{min(lats) - 0.001},{max(lons) + 0.001},{max(lats) + 0.001}"
     found = client.http.get("/map/lanes", params={"bbox": box, "limit": 1000}).json()
@@ -86,12 +85,6 @@ def _densify(line: np.ndarray, step: float) -> np.ndarray:
     return np.stack([np.interp(t, s, line[:, 0]), np.interp(t, s, line[:, 1])], 1)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the stored lanes are not yet clearly nearer the true lines than points strewn over "
-    "the road: medians 0.49 m against 0.60 m with the shipped networks, tracked, and the "
-    "self-calibrated camera (issues 20 and 21)",
-)
 def test_the_stored_lanes_lie_near_the_worlds_lines(live, corner):
     # After the one shift that best undoes the GPS receiver's bias, the lanes stored within
     # 20 m of the car must lie clearly closer to the true lines than points strewn over the

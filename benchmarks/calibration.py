@@ -185,10 +185,10 @@ def main() -> None:
         )
     folder = long_segment(Path(args.data), args.long_frames)
     frames, fps, _ = decode_video(folder / "video.mp4")
-    times = []
+    track, times = read_track(folder / "gps.csv"), []
     for _ in range(args.long_runs):  # shared cores: one timing alone varies by a third
         start = time.perf_counter()
-        calibrate_frames(frames, fps, estimator, 0.03, read_track(folder / "gps.csv"))
+        calibrate_frames(frames, fps, estimator, 0.03, track)
         times.append(time.perf_counter() - start)
     long_seconds = float(np.median(times))
     if args.json:

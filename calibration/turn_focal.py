@@ -94,13 +94,6 @@ def vertical_axis(camera: PinholeCamera, foe_px: np.ndarray) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
-def far_features(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray):
-    """The tracks at and above the horizon (far away: their flow is nearly all rotation),
-    where a pair has ``MIN_TRACKS`` of them; else all."""
-    far = target_px[:, 1] < foe_px[1] + FAR_ROWS * camera.height
-    return (target_px[far], source_px[far]) if far.sum() >= MIN_TRACKS else (target_px, source_px)
-
-
 def pair_yaw(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray) -> float:
     """How far (rad, left positive) the vehicle turned between the frames, at ``camera``'s
     focal length: the yaw whose flow model best explains the tracked features.
@@ -110,22 +103,22 @@ def pair_yaw(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray) ->
     less than the car): features that do not move with the world (a car ahead, the bonnet,
     glare), which a convex loss lets pull the yaw towards zero, and the road's own features
     near the car, whose large radial flow and perspective stretch track a few per cent short.
-    So the yaw is measured on the far features only (``far_features``) and refined with a
+    So the yaw is measured on the features at and above the horizon (far away, their flow
+    nearly all rotation) wherever a pair has ``MIN_TRACKS`` of them, and refined with a
     redescending loss (Cauchy) from the convex fit."""
-    return yaw_fit(*far_features(target_px, source_px, camera, foe_px), camera, foe_px)[0]
-
-
-def yaw_fit(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray):
-    """The yaw (rad) of ``pair_yaw`` on the features given, and its robust cost."""
+    far = target_px[:, 1] < foe_px[1] + FAR_ROWS * camera.height
+    if far.sum() >= MIN_TRACKS:
+        target_px, source_px = target_px[far], source_px[far]
     axis = vertical_axis(camera, foe_px)
+    # Back-projected once: each trial yaw only rotates them (the foe's ray last).
     rays = camera.backproject(np.vstack([target_px, foe_px[None]]), np.ones(len(target_px) + 1))
-    f, c = np.array([camera.fx, camera.fy]), np.array([camera.cx, camera.cy])
 
     def residual(psi: float) -> np.ndarray:
-        moved = rays[:-1] @ so3_exp(-psi * axis).T
-        foe = rays[-1] @ so3_exp(-0.5 * psi * axis).T
-        moved_px = f * moved[:, :2] / moved[:, 2:] + c
-        return off_radial(source_px, moved_px, f * foe[:2] / foe[2] + c) / ROBUST_PX
+        moved = np.vstack(
+            [rays[:-1] @ so3_exp(-psi * axis).T, rays[-1:] @ so3_exp(-0.5 * psi * axis).T]
+        )
+        uv = camera.project(moved)[0]
+        return off_radial(source_px, uv[:-1], uv[-1]) / ROBUST_PX
 
     def convex(psi: float) -> float:
         r = residual(psi)
@@ -138,8 +131,7 @@ def yaw_fit(target_px, source_px, camera: PinholeCamera, foe_px: np.ndarray):
     start = minimize_scalar(convex, bounds=(-MAX_YAW, MAX_YAW), method="bounded", options=opts).x
     reach = REFINE_REACH[0] + REFINE_REACH[1] * abs(start)
     bounds = (max(-MAX_YAW, start - reach), min(MAX_YAW, start + reach))
-    best = minimize_scalar(redescending, bounds=bounds, method="bounded", options=opts)
-    return float(best.x), float(best.fun)
+    return float(minimize_scalar(redescending, bounds=bounds, method="bounded", options=opts).x)
 
 
 def focal_from_turns(

@@ -6,7 +6,8 @@ an example each, in README.md, "The camera file".
 ``camera_from_json`` checks what a user can get wrong (a focal length that is not positive, a
 number that is not finite, a principal point outside the image, a height that is not above
 the road) and says which key is at fault; ``camera_json`` gives either form as the
-calibration's own JSON. Lens distortion is not read: the pinhole model has none."""
+calibration's own JSON. Radial lens distortion is read from ``distortion`` (``[k1]`` or
+``[k1, k2]``, Brown's model as the simulator writes it); without it the camera is a pinhole."""
 
 from __future__ import annotations
 
@@ -51,6 +52,7 @@ class Camera:
     T_cam_from_ego: np.ndarray  # (4, 4)
     width: int | None = None  # the image size K is for, where the file gives it
     height: int | None = None
+    distortion: tuple[float, float] = (0.0, 0.0)  # radial k1, k2; zeros: a pinhole
 
 
 def read_camera(path: Path) -> Camera:
@@ -103,7 +105,7 @@ def camera_from_json(data: dict, source: str = "camera") -> Camera:
                 f"(0 to its {side} {size} px)",
                 name,
             )
-    return Camera(K, se3_inverse(T_ego_from_cam), width, height)
+    return Camera(K, se3_inverse(T_ego_from_cam), width, height, _distortion(data, source))
 
 
 def camera_json(data: dict, source: str = "camera") -> dict:
@@ -161,6 +163,33 @@ def _finite(value, key: str, source: str) -> float:
         shown = "a number this large" if isinstance(value, numbers.Integral) else str(value)
         raise CameraFileError(f"{source}: {key}: expected a finite number, not {shown}", key)
     return out
+
+
+#: Past any real lens's radial coefficient (wide-angle dashcams: k1 about -0.1 to -0.4).
+MAX_DISTORTION = 5.0
+
+
+def _distortion(data: dict, source: str) -> tuple[float, float]:
+    value = data.get("distortion")
+    if value is None:
+        return (0.0, 0.0)
+    if not isinstance(value, list) or not 1 <= len(value) <= 2:
+        raise CameraFileError(
+            f"{source}: distortion: expected [k1] or [k1, k2] (radial), not {_kind(value)}"
+            + (f" of {len(value)}" if isinstance(value, list) else ""),
+            "distortion",
+        )
+    try:
+        k = [_finite(v, "distortion", source) for v in value]
+    except CameraFileError as err:
+        raise CameraFileError(str(err), "distortion") from None
+    if any(abs(v) > MAX_DISTORTION for v in k):
+        raise CameraFileError(
+            f"{source}: distortion: a radial coefficient lies within +-{MAX_DISTORTION:g}, "
+            f"not {max(k, key=abs):g}",
+            "distortion",
+        )
+    return (k[0], k[1] if len(k) > 1 else 0.0)
 
 
 def _image_size(data: dict, source: str) -> tuple[int | None, int | None]:

@@ -4,7 +4,10 @@ from OpenLane itself (``images/<file_path>`` and ``lane3d_*/.../<frame>.json``),
 through ``model.openlane_files``.
 
 Each sample is resized to the network's input size (K scaled with it) and carries the frozen
-depth network's metric depth, computed once per frame when the dataset is built.
+depth network's metric depth, computed once per frame when the dataset is built. A simulated
+segment whose dashcam has lens distortion (``calibration.json``'s ``distortion``) is
+undistorted first (``model.undistortion``): its lanes' 3D points project into the frame with
+the pinhole ``K`` only once the frame is a pinhole one.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from model.lane_augment import Augmentation, mirror_sample, photometric
 from model.lane_targets import LaneTargets, lane_targets
 from model.openlane_files import read_ground_truth
 from model.segment_data import decode_video, find_segments
+from model.undistortion import undistort_image
 
 
 @dataclass(frozen=True)
@@ -44,10 +48,17 @@ def _resized(image: np.ndarray, K: np.ndarray, size: tuple[int, int]):
     return cv2.resize(image, size, interpolation=cv2.INTER_AREA), scale @ K
 
 
-def _sample(image: np.ndarray, annotation: Path, size: tuple[int, int], name: str) -> LaneSample:
+def _sample(
+    image: np.ndarray,
+    annotation: Path,
+    size: tuple[int, int],
+    name: str,
+    distortion: tuple[float, float] = (0.0, 0.0),
+) -> LaneSample:
     data = json.loads(annotation.read_text())
     _, lanes = read_ground_truth(annotation)
-    small, K = _resized(image, np.asarray(data["intrinsic"], dtype=float), size)
+    K = np.asarray(data["intrinsic"], dtype=float)
+    small, K = _resized(undistort_image(image, K, distortion), K, size)
     T = se3_inverse(ego_from_openlane_extrinsic(np.asarray(data["extrinsic"], dtype=float)))
     return LaneSample(small, K, T, [ln.points for ln in lanes], [ln.category for ln in lanes], name)
 
@@ -57,13 +68,22 @@ def simulator_samples(root: Path, size: tuple[int, int], every: int = 1) -> list
     samples = []
     for folder in find_segments(root):
         frames, _, _ = decode_video(folder / "video.mp4")
+        lens = _distortion(folder / "calibration.json")
         for i in range(0, len(frames), every):
             ann = folder / "lanes" / f"{i:06d}.json"
             if ann.exists():
-                samples.append(_sample(frames[i], ann, size, f"{folder.name}/{i:06d}"))
+                samples.append(_sample(frames[i], ann, size, f"{folder.name}/{i:06d}", lens))
     if not samples:
         raise FileNotFoundError(f"no segments with lanes/<frame>.json under {root}")
     return samples
+
+
+def _distortion(calibration: Path) -> tuple[float, float]:
+    """The segment's radial (k1, k2); a segment without ``calibration.json`` is a pinhole."""
+    if not calibration.is_file():
+        return (0.0, 0.0)
+    k = json.loads(calibration.read_text()).get("distortion") or (0.0, 0.0)
+    return (float(k[0]), float(k[1]) if len(k) > 1 else 0.0)
 
 
 def openlane_samples(images: Path, annotations: Path, size: tuple[int, int]) -> list[LaneSample]:

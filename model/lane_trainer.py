@@ -141,10 +141,13 @@ def train(
     progress: Callable[[int, dict], None] | None = None,
     init: Path | None = None,
     every: int | None = None,
+    lr: float | None = None,
 ) -> LaneRun:
     """Train on the frames of every segment under ``data`` (with ``lanes/`` ground truth);
     checkpoint to ``out`` after each epoch and every 200 steps; log to ``out``.log.jsonl.
-    ``init``: a new run (its own schedule from step 0) starting from these weights."""
+    ``init``: a new run (its own schedule from step 0) starting from these weights; ``lr``
+    its schedule's peak rate, the floor a tenth of it (a fine-tune from trained weights
+    wants less than the rate that trains from random ones)."""
     if resume and Path(out).exists():
         run = load_run(out)
     else:
@@ -156,6 +159,8 @@ def train(
             run.net.load_state_dict(start.net.state_dict())
     cfg = run.config
     given = {"epochs": epochs, "batch_size": batch_size, "every": every}
+    if lr is not None:
+        given |= {"lr": lr, "min_lr": lr / 10}
     given = {k: v for k, v in given.items() if v is not None}
     if given:
         cfg = run.config = LaneTrainingConfig(**{**asdict(cfg), **given})

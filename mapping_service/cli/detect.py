@@ -15,6 +15,7 @@ import cv2
 from geometry.camera_file import Camera
 from mapping_service.workers.frame_previews import draw_lanes
 from model.inference import DetectedLane, LaneDetector, read_frames
+from model.undistortion import undistort_image
 from sim.video import VideoWriter
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp"}
@@ -55,6 +56,8 @@ def detect_file(
     clip = source.parent.name if source.stem == "video" else source.stem
     try:
         for i, frame in enumerate(frames):
+            # A lens with distortion is undistorted first: the network's camera is a pinhole.
+            frame = undistort_image(frame, camera.K, camera.distortion)
             lanes = detector.detect(frame, camera.K, camera.T_cam_from_ego)
             name = f"{clip}/{i:06d}.jpg" if overlay else f"{source.parent.name}/{source.name}"
             pred = prediction_json(lanes, name)

@@ -22,6 +22,7 @@ def _train(args: argparse.Namespace) -> int:
             "depth_checkpoint": Path(args.depth_checkpoint) if args.depth_checkpoint else None,
             "init": Path(args.init) if args.init else None,
             "every": args.every,
+            "lr": args.lr,
         }
     config = args.config or "tiny"
     with tqdm(unit="step", desc=f"train {args.what} ({config})", disable=args.quiet) as bar:
@@ -85,6 +86,10 @@ def add_train_command(sub, positive) -> None:
     tr.add_argument(
         "--every", type=positive(int), default=None, help="lanes: train on every n-th frame"
     )
+    tr.add_argument(
+        "--lr", type=positive(float), default=None,
+        help="lanes: the cosine schedule's peak rate (its floor a tenth); default the config's",
+    )  # fmt: skip
     tr.add_argument("--export", default=None, help="also write the weights alone to this file")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)

@@ -37,6 +37,7 @@ from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.context import WorkerContext
 from mapping_service.workers.frame_previews import draw_lanes, pick_frames, store_frame
 from mapping_service.workers.stages import SegmentFailedError, start_stage
+from model.undistortion import undistort_image
 
 BATCH = 16
 
@@ -111,7 +112,8 @@ def run_lanes(ctx: WorkerContext, segment_id: str) -> str:
         ) from None
     detected, found = range(0, len(chain), step), []
     for c in detected:
-        lanes = ctx.detector().detect(frames[c], K, camera.T_cam_from_ego)
+        frame = undistort_image(frames[c], K, camera.distortion)  # a known lens's distortion
+        lanes = ctx.detector().detect(frame, K, camera.T_cam_from_ego)
         found.append([ln for ln in lanes if len(ln.points) >= 2])
         ctx.progress(segment_id, chain[c] + 1, n_frames)
     if ctx.settings.lane_tracking:

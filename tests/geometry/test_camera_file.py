@@ -44,7 +44,9 @@ def test_a_calibration_without_a_focal_length_says_so():
 @pytest.mark.parametrize(
     "change, key",
     [({"fx": 10**400}, "fx"), ({"roll_deg": "1"}, "roll_deg"), ({"width": 0}, "width"),
-     ({"cy": -1.0}, "cy"), ({"camera_height_m": None}, "camera_height_m")],
+     ({"cy": -1.0}, "cy"), ({"camera_height_m": None}, "camera_height_m"),
+     ({"distortion": 0.1}, "distortion"), ({"distortion": [0.1, 0, 0, 0, 0]}, "distortion"),
+     ({"distortion": [-40.0]}, "distortion")],
 )  # fmt: skip
 def test_a_mistake_names_its_key(change, key):
     good = {"fx": 500.0, "fy": 500.0, "cx": 240.0, "cy": 160.0, "width": 480, "height": 320,
@@ -53,3 +55,10 @@ def test_a_mistake_names_its_key(change, key):
     with pytest.raises(CameraFileError) as err:
         camera_from_json({**good, **change}, "cam.json")
     assert err.value.key == key and str(err.value).startswith(f"cam.json: {key}: ")
+
+
+def test_a_lens_distortion_is_read_and_a_camera_without_one_is_a_pinhole():
+    good = {"fx": 500.0, "fy": 500.0, "cx": 240.0, "cy": 160.0, "camera_height_m": 1.4}
+    assert camera_from_json(good).distortion == (0.0, 0.0)
+    assert camera_from_json({**good, "distortion": [-0.2]}).distortion == (-0.2, 0.0)
+    assert camera_from_json({**good, "distortion": [-0.2, 0.03]}).distortion == (-0.2, 0.03)

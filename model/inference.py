@@ -20,6 +20,7 @@ from model.feature_tracks import track_features
 from model.lane_decode import DetectedLane
 from model.lane_detector import NetworkLaneDetector
 from model.segment_data import decode_video
+from model.undistortion import undistort_image
 
 __all__ = [
     "DEFAULT_DEPTH_CHECKPOINT",
@@ -32,6 +33,7 @@ __all__ = [
     "PairMotion",
     "read_frames",
     "track_features",
+    "undistort_image",
 ]
 
 

@@ -14,8 +14,7 @@ import cv2
 
 from geometry.camera_file import Camera
 from mapping_service.workers.frame_previews import draw_lanes
-from model.inference import DetectedLane, LaneDetector, read_frames
-from model.undistortion import undistort_image
+from model.inference import DetectedLane, LaneDetector, read_frames, undistort_image
 from sim.video import VideoWriter
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp"}

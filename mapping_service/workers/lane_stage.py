@@ -37,7 +37,7 @@ from mapping_service.segments.status import FINAL, Status
 from mapping_service.workers.context import WorkerContext
 from mapping_service.workers.frame_previews import draw_lanes, pick_frames, store_frame
 from mapping_service.workers.stages import SegmentFailedError, start_stage
-from model.undistortion import undistort_image
+from model.inference import undistort_image
 
 BATCH = 16
 

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from geometry.camera_file import read_camera
 from geometry.openlane import ego_from_openlane_extrinsic
 from geometry.transforms import se3_inverse
 from model.depth_net import DepthNet, depth_from_disparity
@@ -80,10 +81,7 @@ def simulator_samples(root: Path, size: tuple[int, int], every: int = 1) -> list
 
 def _distortion(calibration: Path) -> tuple[float, float]:
     """The segment's radial (k1, k2); a segment without ``calibration.json`` is a pinhole."""
-    if not calibration.is_file():
-        return (0.0, 0.0)
-    k = json.loads(calibration.read_text()).get("distortion") or (0.0, 0.0)
-    return (float(k[0]), float(k[1]) if len(k) > 1 else 0.0)
+    return read_camera(calibration).distortion if calibration.is_file() else (0.0, 0.0)
 
 
 def openlane_samples(images: Path, annotations: Path, size: tuple[int, int]) -> list[LaneSample]:

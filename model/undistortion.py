@@ -15,13 +15,9 @@ import cv2
 import numpy as np
 
 
-def is_distorted(distortion: tuple[float, float] | None) -> bool:
-    return distortion is not None and any(abs(float(k)) > 1e-9 for k in distortion)
-
-
 @lru_cache(maxsize=32)
 def _maps(K: tuple[float, ...], k1: float, k2: float, width: int, height: int):
-    Kcv = np.array(K, dtype=float).reshape(3, 3).copy()
+    Kcv = np.array(K, dtype=float).reshape(3, 3)
     Kcv[0, 2] -= 0.5
     Kcv[1, 2] -= 0.5
     coeffs = np.array([k1, k2, 0.0, 0.0])
@@ -36,7 +32,7 @@ def undistort_image(
     """``image (H, W[, 3])`` seen through a lens with radial ``distortion = (k1, k2)``, as the
     pinhole camera ``K`` of the same size would have seen it (bilinear; pixels whose source
     lies outside the frame repeat its edge). A pinhole ``distortion`` returns ``image``."""
-    if not is_distorted(distortion):
+    if not any(distortion):
         return image
     h, w = image.shape[:2]
     key = tuple(float(v) for v in np.asarray(K, dtype=float).ravel())

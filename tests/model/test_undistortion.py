@@ -41,12 +41,9 @@ def test_an_undistorted_frame_shows_each_point_where_the_pinhole_camera_would():
     found = np.array([_centroid(fixed, p) for p in grid])
     assert np.abs(found - grid).max() < 0.3
     # Without it the corners' points are pixels away: the test sees the lens.
-    moved = np.array([_centroid(distorted, lens.project(_ray(p))[0][0]) for p in grid])
+    seen_at = lens.project(CAMERA.backproject(grid, np.ones(len(grid))))[0]
+    moved = np.array([_centroid(distorted, p) for p in seen_at])
     assert np.abs(moved - grid).max() > 10
-
-
-def _ray(pixel: np.ndarray) -> np.ndarray:
-    return np.array([[(pixel[0] - CAMERA.cx) / CAMERA.fx, (pixel[1] - CAMERA.cy) / CAMERA.fy, 1.0]])
 
 
 def test_a_pinhole_frame_is_left_as_it_is():

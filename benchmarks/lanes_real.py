@@ -6,7 +6,8 @@
   width, 8 px at these 512 px, widened by the lane's slant; a lane matches when 85 % of its
   points do) on the ten frames of ``tusimple-sample``, with a NOMINAL camera, since none is
   known: a horizontal field of view of 55 degrees, the principal point at the centre, 1.6 m
-  above the road, level;
+  above the road, level; and the same focal length with each frame's pitch and yaw from its
+  road's vanishing point (``calibration.vanishing_point``), as the calibration finds them;
 - KITTI: the 51 frames of ``kitti-odometry-06`` with their true camera (P0), 1.65 m above the
   road, level; no lane labels, so overlays only.
 
@@ -29,6 +30,7 @@ import numpy as np
 
 sys.path[:0] = [str(Path(__file__).resolve().parents[1])]
 
+from calibration.vanishing_point import camera_angles, vanishing_point  # noqa: E402
 from geometry.camera import mount_transform, project_with, projection_image_from_ego  # noqa: E402
 from geometry.camera_file import read_camera  # noqa: E402
 from geometry.transforms import se3_inverse  # noqa: E402
@@ -55,6 +57,14 @@ def rgb(path: Path) -> np.ndarray:
 
 def level_mount(height_m: float) -> np.ndarray:
     return se3_inverse(mount_transform(height_m, 0.0, 0.0, 0.0))
+
+
+def vanishing_mount(image: np.ndarray, K: np.ndarray, height_m: float) -> np.ndarray:
+    """``T_cam_from_ego`` pitched and yawed as the frame's vanishing point says (level where
+    none is found)."""
+    vp = vanishing_point(image, K)
+    pitch, yaw = (0.0, 0.0) if vp is None else camera_angles(K, vp.u, vp.v)
+    return se3_inverse(mount_transform(height_m, pitch, 0.0, yaw))
 
 
 #: Overlays are kept at most this wide (JPEG), small enough to live in the repository.
@@ -129,21 +139,26 @@ def tusimple_frame(pred: list[np.ndarray], gt: list[np.ndarray], rows: np.ndarra
     return total / n, (len(pred) - matched) / len(pred) if pred else 0.0, fn / n
 
 
-def tusimple(detector, overlays: bool) -> dict:
+def tusimple(detector, overlays: bool, vanishing: bool = False) -> dict:
     root = DATA / "tusimple-sample"
     results = []
     for k, line in enumerate((root / "label_data.json").read_text().splitlines()):
         label = json.loads(line)
         image = rgb(root / label["raw_file"])
         h, w = image.shape[:2]
-        K, T = nominal_camera(w, h), level_mount(NOMINAL_HEIGHT_M)
+        K = nominal_camera(w, h)
+        T = (
+            vanishing_mount(image, K, NOMINAL_HEIGHT_M)
+            if vanishing
+            else level_mount(NOMINAL_HEIGHT_M)
+        )
         rows = np.asarray(label["h_samples"], dtype=float)
         lanes = detector.detect(image, K, T)
         P = projection_image_from_ego(K, T)
         pred = [lane_columns(d.points, P, rows) for d in lanes]
         gt = [np.asarray(g, dtype=float) for g in label["lanes"] if any(x >= 0 for x in g)]
         results.append(tusimple_frame(pred, gt, rows))
-        save(draw_lanes(image, lanes, K, T), f"tusimple-{k}.jpg", overlays)
+        save(draw_lanes(image, lanes, K, T), f"tusimple-{k}.jpg", overlays and vanishing)
     acc, fp, fn = np.mean(results, axis=0)
     return {"frames": len(results), "accuracy": acc, "FP": fp, "FN": fn}
 
@@ -176,6 +191,8 @@ def main() -> None:
         stage = "with the second stage" if refine else "network alone"
         for name, run in (("OpenLane, true camera", openlane),
                           ("TuSimple, nominal camera", tusimple),
+                          ("TuSimple, nominal focal, vanishing-point pitch and yaw",
+                           lambda d, o: tusimple(d, o, vanishing=True)),
                           ("KITTI 06, true camera", kitti)):  # fmt: skip
             row = run(detector, overlays and refine)
             cells = ", ".join(

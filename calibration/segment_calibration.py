@@ -12,6 +12,7 @@ import numpy as np
 from calibration.focal_fit import FocalFit, FocalObservations, fit_focal
 from calibration.focal_uncertainty import bootstrap_focal, bootstrap_median, pair_blocks
 from calibration.mounting import GroundPlane, RobustValue, robust_value, yaw_from_travel
+from calibration.vanishing_point import VanishingAngles
 
 MAX_RESIDUAL = 0.05  # mean excess over the bands, as a fraction of f, for a confident fit
 # What a calibrated camera must show (90 % intervals, calibration.focal_uncertainty):
@@ -23,6 +24,9 @@ ROLL_HALF_WIDTH_DEG = 1.0
 # A mount no car has is never calibrated, however tight its interval.
 PLAUSIBLE_HEIGHT_M = (0.8, 3.5)
 PLAUSIBLE_ROLL_DEG = 15.0
+#: Frames with a vanishing point needed for the pitch to come from it rather than from the
+#: road plane (held-out corpus segments: median error 0.13 deg against the plane's 0.68).
+MIN_VANISHING_FRAMES = 8
 
 
 class Verdict(StrEnum):
@@ -57,6 +61,7 @@ class SegmentCalibration:
     roll_interval_deg: tuple[float, float] = (float("nan"), float("nan"))
     reasons: tuple[str, ...] = ()  # why the verdict is not ``calibrated``
     pooled_segments: int = 1  # segments of the device whose focal pairs the fit pooled
+    pitch_source: str = "road_plane"  # or "vanishing_point"
 
     @property
     def K(self) -> np.ndarray | None:
@@ -98,6 +103,7 @@ class SegmentCalibration:
             "focal_interval": None if self.focal_interval is None else list(self.focal_interval),
             "focal_blocks": self.focal_blocks,
             "pooled_segments": self.pooled_segments,
+            "pitch_source": self.pitch_source,
             "reasons": list(self.reasons),
         }
         for name in ("height_interval_m", "pitch_interval_deg", "roll_interval_deg"):
@@ -120,6 +126,7 @@ def calibrate_segment(
     rz_min: float = 0.03,
     fit: FocalFit | None = None,
     plane_times_s: np.ndarray | None = None,
+    vanishing: VanishingAngles | None = None,
 ) -> SegmentCalibration:
     """Combine per-frame network outputs into one camera.
 
@@ -127,7 +134,9 @@ def calibrate_segment(
     metric depth, or to each straight pair's road flow, at ``plane_times_s`` (for the
     intervals' time blocks; None: each plane independent); ``straight_travel_cam`` (M, 3)
     camera-frame translations of pairs driven straight (for the yaw offset). ``fit``: the
-    focal fit of ``focal``, if the caller already made it.
+    focal fit of ``focal``, if the caller already made it. ``vanishing``: the road's
+    vanishing point in the frames (``calibration.vanishing_point``), which gives the pitch
+    where it was found in at least ``MIN_VANISHING_FRAMES`` of them.
     """
     fit = fit if fit is not None else fit_focal(focal, rz_min=rz_min)
     pp = np.asarray(principal_points, dtype=float).reshape(-1, 2)
@@ -143,6 +152,10 @@ def calibrate_segment(
     }
     heights, pitch, roll = (robust_value(values[k]) for k in ("height", "pitch", "roll"))
     mount = {name: bootstrap_median(v, blocks)[0] for name, v in values.items()}
+    pitch_source = "road_plane"
+    if vanishing is not None and len(vanishing.pitch_deg) >= MIN_VANISHING_FRAMES:
+        pitch, pitch_source = vanishing.pitch, "vanishing_point"
+        mount["pitch"] = bootstrap_median(vanishing.pitch_deg, pair_blocks(vanishing.times_s))[0]
     yaws = (
         [
             yaw_from_travel(d, np.radians(pitch.value), np.radians(roll.value))
@@ -187,6 +200,7 @@ def calibrate_segment(
         pitch_interval_deg=mount["pitch"],
         roll_interval_deg=mount["roll"],
         reasons=tuple(reasons),
+        pitch_source=pitch_source,
     )
 
 

@@ -92,6 +92,10 @@ class Intrinsics(BaseModel):
         1, description="segments of the device whose frame pairs the focal fit pooled (this "
         "one and up to four earlier ones)"
     )  # fmt: skip
+    pitch_source: str = Field(
+        "road_plane", description="'vanishing_point' (where the road's straight lines meet "
+        "in the frames) or 'road_plane' (the plane fitted to the road's flow or depth)"
+    )  # fmt: skip
 
 
 class Feature(BaseModel):

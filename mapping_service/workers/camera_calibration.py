@@ -18,6 +18,7 @@ from calibration.mounting import GroundPlane, fit_ground_plane
 from calibration.road_flow import road_plane, road_tracks
 from calibration.segment_calibration import SegmentCalibration, calibrate_segment
 from calibration.turn_focal import STRAIGHT_RZ, focal_from_turns
+from calibration.vanishing_point import segment_angles
 from geometry.camera import PinholeCamera
 from geometry.frame_pairs import baseline_pairs, pair_offset
 from geometry.gps_track import GpsTrack
@@ -28,6 +29,7 @@ DEPTH_FRAMES = 24  # frames whose depth the ground plane is fitted to
 ROAD_MAX_DEPTH_M = 25.0
 MIN_FLOW_PLANES = 5  # straight pairs whose road flow must give a plane to be trusted
 MIN_BASELINE_M = 0.5  # pairs driven less than this say too little about the road
+VANISHING_FRAMES = 60  # frames, evenly spread, searched for the road's vanishing point
 
 
 def road_points(depth: np.ndarray, camera: PinholeCamera) -> np.ndarray:
@@ -154,8 +156,14 @@ def calibrate_frames(
         straight = camera.backproject(np.asarray(foe)[None], np.ones(1))
     else:
         straight = travel[np.abs(rz) < STRAIGHT_RZ]
+    # The pitch from the road's vanishing point, at roll 0: the roll moves it by the yaw
+    # times the roll's sine, hundredths of a degree for a dashcam's few degrees of each.
+    looked = np.linspace(0, n - 1, min(VANISHING_FRAMES, n)).astype(int)
+    vanishing = segment_angles((frames[i] for i in looked), camera.K, looked / fps)
     centre = np.array([principal_point])
-    cal = calibrate_segment(obs, h, centre, planes, straight, rz_min, fit, plane_t)
+    cal = calibrate_segment(
+        obs, h, centre, planes, straight, rz_min, fit, plane_t, vanishing=vanishing
+    )
     if obs is not own:
         cal = dataclasses.replace(cal, pooled_segments=len(earlier) + 1)
     mine = fit.used[len(obs.rz) - len(own.rz) :]

@@ -190,6 +190,7 @@ def segment_intrinsics(segment_id: str, request: Request, session: SessionDep):
         pitch_interval_deg=r.get("pitch_interval_deg"),
         roll_interval_deg=r.get("roll_interval_deg"), reasons=r.get("reasons", []),
         pooled_segments=r.get("pooled_segments", 1),
+        pitch_source=r.get("pitch_source", "road_plane"),
     )  # fmt: skip
 
 

@@ -124,7 +124,11 @@ _state: dict = {}
 
 def _init_worker(world: World, supersample: int, plans: list[SegmentPlan]) -> None:
     # Forked workers inherit the world and plans from the parent instead of regenerating them.
-    _state.update(world=world, renderer=Renderer(world, supersample), plans=plans)
+    # The per-segment caches start empty: they are keyed by a segment's index in its world,
+    # and one process records world after world when it renders alone (workers=1).
+    _state.update(
+        world=world, renderer=Renderer(world, supersample), plans=plans, calibrations={}, lenses={}
+    )
 
 
 def _lens(vehicle: Vehicle) -> Lens | None:

@@ -9,6 +9,7 @@ import numpy as np
 from geometry.camera import PinholeCamera
 from geometry.openlane import cam_from_openlane_cam, lane_to_ego
 from model.inference import read_frames
+from sim.recorder import SimulationRequest, simulate
 
 OPENLANE_CATEGORIES = set(range(0, 13)) | {20, 21}
 
@@ -103,3 +104,20 @@ def test_gps_files_agree_and_are_well_formed(simulated):
     gpx = (folder / "gps.gpx").read_text()
     assert gpx.count("<trkpt") == len(rows)
     assert f'lat="{rows[0]["lat"]}"' in gpx
+
+
+def test_worlds_recorded_one_after_another_in_one_process_keep_their_own_cameras(tmp_path):
+    """A corpus renders world after world in one process when it has one worker: each
+    segment's lane files must carry the camera that recorded it (they once carried the
+    first world's, cached by the segment's index)."""
+    for seed in (5, 6):
+        req = SimulationRequest(
+            out=tmp_path / str(seed), seed=seed, segments=2, vehicles=2, frames=2,
+            width=160, height=96, workers=1,
+        )  # fmt: skip
+        for folder in simulate(req):
+            cal = json.loads((folder / "calibration.json").read_text())
+            for lanes in sorted((folder / "lanes").glob("*.json")):
+                truth = json.loads(lanes.read_text())
+                assert np.allclose(truth["intrinsic"], cal["intrinsic"]), (seed, lanes)
+                assert np.allclose(truth["extrinsic"], cal["extrinsic"]), (seed, lanes)

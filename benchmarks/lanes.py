@@ -7,8 +7,9 @@ and with the camera ``lanemap calibrate`` fits to each segment.
 
 Prints one row per (checkpoint, second stage or not, camera): F1, category accuracy (%), x
 and z errors near/far (m); segments whose calibration has no focal length are left out of the
-self-calibrated rows (and counted). The second stage (``+refine``, ``model.lane_refine``) is
-scored on the same detections.
+self-calibrated rows (and counted). The second stage (``+refine``, ``model.lane_refine``) and
+the lanes carried on to the frame's bottom (``+extend``, ``model.lane_extension``; the
+service does both, in that order) are scored on the same detections.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from model.inference import (  # noqa: E402
     NetworkLaneDetector,
     read_frames,
 )
+from model.lane_extension import extended_to_frame  # noqa: E402
 from model.lane_refine import refine_lanes  # noqa: E402
 from model.openlane_files import read_ground_truth  # noqa: E402
 from model.openlane_metric import Lane, aggregate, score_frame  # noqa: E402
@@ -75,7 +77,7 @@ def main() -> None:
     detectors = {}
     for item in args.checkpoint or [f"tiny={DEFAULT_LANES_CHECKPOINT}"]:
         name, _, path = item.partition("=")
-        detectors[name] = NetworkLaneDetector(Path(path), refine=False)
+        detectors[name] = NetworkLaneDetector(Path(path), refine=False, extend=False)
     estimator = None if args.no_self_calibrated else NetworkCameraEstimator()
     scores: dict[tuple[str, str], list] = {}
     uncalibrated = 0
@@ -88,20 +90,27 @@ def main() -> None:
             _, gt = read_ground_truth(folder / "lanes" / f"{i:06d}.json")
             for name, det in detectors.items():
                 for cam, camera in cams.items():
-                    found = det.detect(frames[i], camera.K, camera.T_cam_from_ego)
-                    refined = refine_lanes(frames[i], camera.K, camera.T_cam_from_ego, found)
-                    for stage, lanes in (("", found), (" +refine", refined)):
+                    K, T = camera.K, camera.T_cam_from_ego
+                    found = det.detect(frames[i], K, T)
+                    refined = refine_lanes(frames[i], K, T, found)
+                    h, w = frames[i].shape[:2]
+                    for stage, lanes in (
+                        ("", found),
+                        (" +extend", extended_to_frame(found, K, T, w, h)),
+                        (" +refine", refined),
+                        (" +refine +extend", extended_to_frame(refined, K, T, w, h)),
+                    ):
                         pred = [Lane(d.points, d.category) for d in lanes]
                         scores.setdefault((name + stage, cam), []).append(score_frame(gt, pred))
     print(f"3D lanes on {len(folders)} held-out segments, every {args.every}th frame")
     if estimator is not None:
         print(f"({uncalibrated} segments never turned enough for a focal length: true camera only)")
-    header = f"{'network':<22} {'camera':<16} {'F1':>6} {'cat':>6}"
+    header = f"{'network':<28} {'camera':<16} {'F1':>6} {'cat':>6}"
     print(f"{header} {'x near':>7} {'x far':>7} {'z near':>7} {'z far':>7}")
     for (name, cam), frame_scores in scores.items():
         s = aggregate(frame_scores)
         print(
-            f"{name:<22} {cam:<16} {100 * s.f1:6.1f} {100 * s.category_accuracy:6.1f} "
+            f"{name:<28} {cam:<16} {100 * s.f1:6.1f} {100 * s.category_accuracy:6.1f} "
             f"{s.x_error_near:7.3f} {s.x_error_far:7.3f} {s.z_error_near:7.3f} {s.z_error_far:7.3f}"
         )
 

@@ -11,9 +11,9 @@
 - KITTI: the 51 frames of ``kitti-odometry-06`` with their true camera (P0), 1.65 m above the
   road, level; no lane labels, so overlays only.
 
-Prints one table (the network alone, and with the second stage, ``model.lane_refine``), and
-writes overlays (the second stage's lanes, in the web page's category colours) to
-``docs/real/``:
+Prints one table (the network alone; with the second stage, ``model.lane_refine``; and with
+the lanes then carried on to the frame's bottom, ``model.lane_extension``, as the service
+does), and writes overlays (the last, in the web page's category colours) to ``docs/real/``:
 
     python benchmarks/lanes_real.py [--checkpoint lanes.pt] [--no-overlays]
 """
@@ -186,15 +186,17 @@ def main() -> None:
     parser.add_argument("--no-overlays", action="store_true", help="write no images to docs/")
     args = parser.parse_args()
     overlays = not args.no_overlays
-    for refine in (False, True):  # the overlays show the second stage's lanes
-        detector = NetworkLaneDetector(args.checkpoint, refine=refine)
-        stage = "with the second stage" if refine else "network alone"
+    stages = (("network alone", False, False), ("with the second stage", True, False),
+              ("second stage, carried to the frame's bottom", True, True))  # fmt: skip
+    for stage, refine, extend in stages:  # the overlays show the last: what the service does
+        detector = NetworkLaneDetector(args.checkpoint, refine=refine, extend=extend)
+        last = extend
         for name, run in (("OpenLane, true camera", openlane),
                           ("TuSimple, nominal camera", tusimple),
                           ("TuSimple, nominal focal, vanishing-point pitch and yaw",
                            lambda d, o: tusimple(d, o, vanishing=True)),
                           ("KITTI 06, true camera", kitti)):  # fmt: skip
-            row = run(detector, overlays and refine)
+            row = run(detector, overlays and last)
             cells = ", ".join(
                 f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()
             )

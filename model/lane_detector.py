@@ -14,6 +14,7 @@ from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run as load_depth_run
 from model.lane_anchors import ANCHOR_Y
 from model.lane_decode import DetectedLane, decode_lanes
+from model.lane_extension import extended_to_frame
 from model.lane_refine import refine_lanes
 from model.lane_trainer import load_run as load_lane_run
 
@@ -25,8 +26,11 @@ class NetworkLaneDetector:
         depth_checkpoint: Path | None = None,
         device: str | None = None,
         refine: bool = True,
+        extend: bool = True,
     ):
-        """``refine``: the second stage (``model.lane_refine``) on every detection."""
+        """``refine``: the second stage (``model.lane_refine``) on every detection;
+        ``extend``: each lane carried on towards the car within the frame
+        (``model.lane_extension``), after the second stage."""
         path = Path(checkpoint) if checkpoint else DEFAULT_LANES_CHECKPOINT
         if not path.exists():
             raise FileNotFoundError(
@@ -39,6 +43,7 @@ class NetworkLaneDetector:
         self.depth_net = load_depth_run(depth_path).depth_net.to(self.device).eval()
         self.size = self.net.config.size
         self.refine = refine
+        self.extend = extend
 
     @torch.no_grad()
     def detect(
@@ -63,4 +68,6 @@ class NetworkLaneDetector:
             out.vis_logit[0],
             ANCHOR_Y,
         )
-        return refine_lanes(image, K, T_cam_from_ego, lanes) if self.refine else lanes
+        if self.refine:
+            lanes = refine_lanes(image, K, T_cam_from_ego, lanes)
+        return extended_to_frame(lanes, K, T_cam_from_ego, w, h) if self.extend else lanes

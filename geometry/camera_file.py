@@ -110,7 +110,8 @@ def camera_from_json(data: dict, source: str = "camera") -> Camera:
 
 def camera_json(data: dict, source: str = "camera") -> dict:
     """The camera of a camera file (either form) in the calibration's own JSON form, the keys
-    of ``CAMERA_KEYS`` (``width``/``height`` None where the file gives no image size);
+    of ``CAMERA_KEYS`` (``width``/``height`` None where the file gives no image size) and,
+    for a lens with radial distortion, ``distortion`` ``[k1, k2]``;
     raises ``CameraFileError`` as ``camera_from_json`` does."""
     cam = camera_from_json(data, source)
     if "intrinsic" in data:
@@ -121,10 +122,11 @@ def camera_json(data: dict, source: str = "camera") -> dict:
         metres = float(data["camera_height_m"])
         pitch, roll, yaw = (float(data.get(k) or 0.0) for k in ("pitch_deg", "roll_deg", "yaw_deg"))
     K = cam.K
+    lens = {"distortion": [float(k) for k in cam.distortion]} if any(cam.distortion) else {}
     return {
         "fx": float(K[0, 0]), "fy": float(K[1, 1]), "cx": float(K[0, 2]), "cy": float(K[1, 2]),
         "width": cam.width, "height": cam.height, "camera_height_m": metres,
-        "pitch_deg": pitch, "roll_deg": roll, "yaw_deg": yaw,
+        "pitch_deg": pitch, "roll_deg": roll, "yaw_deg": yaw, **lens,
     }  # fmt: skip
 
 

@@ -131,4 +131,6 @@ def calibration_of(camera: dict, width: int, height: int, rz_min: float) -> dict
     }  # fmt: skip
     for name in ("camera_height_m", "pitch_deg", "roll_deg", "yaw_deg"):
         out[name], out[f"{name}_spread"] = cam[name], None
+    if cam.get("distortion"):  # radial coefficients of normalised radii: no scaling
+        out["distortion"] = cam["distortion"]
     return {**out, "camera_source": SOURCE}

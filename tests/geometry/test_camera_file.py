@@ -25,13 +25,14 @@ def test_the_openlane_form_is_the_same_camera_in_the_calibrations_form():
     openlane = {"intrinsic": K, "extrinsic": openlane_extrinsic_from_ego(T, 1.5).tolist(),
                 "width": 480, "height": 320, "distortion": [0.1, 0.0]}  # fmt: skip
     own = camera_json(openlane)
-    assert own == pytest.approx(
+    assert {k: v for k, v in own.items() if k != "distortion"} == pytest.approx(
         {"fx": 600.0, "fy": 610.0, "cx": 240.0, "cy": 160.0, "width": 480, "height": 320,
          "camera_height_m": 1.42, "pitch_deg": 3.1, "roll_deg": -1.2, "yaw_deg": 2.5}
     )  # fmt: skip
+    assert own["distortion"] == [0.1, 0.0]  # the lens is kept
     a, b = camera_from_json(openlane), camera_from_json(own)
     assert np.allclose(a.K, b.K) and np.allclose(a.T_cam_from_ego, b.T_cam_from_ego, atol=1e-12)
-    assert (b.width, b.height) == (480, 320)
+    assert (b.width, b.height) == (480, 320) and a.distortion == b.distortion == (0.1, 0.0)
     assert camera_json(own) == own  # the calibration's form is kept as given
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from sqlalchemy.orm import Session
 
-from geometry.camera_file import camera_json
+from geometry.camera_file import camera_from_json, camera_json
 from mapping_service.contributors.keys import create_key
 from mapping_service.core.database import engine_for
 from mapping_service.segments import device_cameras
@@ -58,14 +58,17 @@ def test_a_device_camera_is_set_read_replaced_and_forgotten(service, simulated):
     r = put(service, "cam-7", CAMERA)
     assert r.status_code == 200, r.text
     body = r.json()
-    assert body["device_id"] == "cam-7" and body["camera"] == CAMERA
+    assert body["device_id"] == "cam-7" and body["camera"] == {
+        **CAMERA,
+        "distortion": None,
+    }  # a pinhole
     assert get(service, "cam-7").json() == body
     # The simulator's calibration.json (OpenLane form) replaces it, stored in the other form.
     sim_file = json.loads((simulated.folders[0] / "calibration.json").read_text())
     r = put(service, "cam-7", sim_file)
     assert r.status_code == 200, r.text
     stored = r.json()["camera"]
-    assert _close(stored, camera_json(sim_file))
+    assert _close(stored, {"distortion": None, **camera_json(sim_file)})  # a pinhole
     assert stored["width"] == 480 and stored["height"] == 320
     for k in MOUNT:  # the mount the simulator drew, back from its extrinsic
         assert stored[k] == pytest.approx(sim_file[k], abs=1e-6)
@@ -93,7 +96,10 @@ def test_a_device_camera_is_its_owners_and_an_admin_may_set_anyones(service):
         s.commit()
     r = put(service, "cam-9", CAMERA, admin, contributor_id=mine["contributor_id"])
     assert r.status_code == 200 and r.json()["contributor_id"] == mine["contributor_id"]
-    assert get(service, "cam-9").json()["camera"] == CAMERA  # the owner's own key sees it
+    assert get(service, "cam-9").json()["camera"] == {
+        **CAMERA,
+        "distortion": None,
+    }  # the owner's own key sees it
     assert get(service, "cam-9", admin).status_code == 404  # the admin's own devices: none
     r = put(service, "cam-9", CAMERA, admin, contributor_id=999999)
     assert r.status_code == 404 and r.json()["field"] == "contributor_id"
@@ -269,3 +275,17 @@ def test_a_device_id_that_cannot_be_stored_is_a_422_on_every_method(service):
     for method in ("GET", "DELETE"):
         r = service.client.request(method, "/devices/cam%00x/camera", headers=service.auth())
         assert r.status_code == 422 and r.json()["field"] == "device_id", (method, r.text)
+
+
+def test_a_known_lens_distortion_reaches_the_segments_camera(service):
+    """The lane worker undistorts with the segment's camera: a device's known lens must not
+    be dropped on the way (stored camera, then the segment's calibration at its video size)."""
+    lens = {**CAMERA, "distortion": [-0.21, 0.012]}
+    r = put(service, "wide-cam", lens)
+    assert r.status_code == 200, r.text
+    stored = r.json()["camera"]
+    assert stored["distortion"] == pytest.approx(lens["distortion"])
+    calibration = device_cameras.calibration_of(stored, 960, 640, 0.03)  # twice the size
+    camera = camera_from_json(calibration)
+    assert camera.distortion == pytest.approx((-0.21, 0.012))
+    assert camera.K[0, 0] == pytest.approx(1000.0)

@@ -51,6 +51,11 @@ class KnownCamera(BaseModel):
     pitch_deg: float = Field(0.0, examples=[2.0], description="> 0 looks down at the road")
     roll_deg: float = Field(0.0, examples=[0.0], description="> 0 lowers the right side")
     yaw_deg: float = Field(0.0, examples=[0.0], description="> 0 looks left of straight ahead")
+    distortion: list[float] | None = Field(
+        None, min_length=1, max_length=2, examples=[[-0.21, 0.012]],
+        description="radial lens distortion [k1] or [k1, k2] (Brown's model, normalised "
+        "radii); the lane worker undistorts each frame with it (none: a pinhole)",
+    )  # fmt: skip
 
 
 class OpenLaneCamera(BaseModel):
@@ -67,6 +72,7 @@ class OpenLaneCamera(BaseModel):
     )  # fmt: skip
     width: int | None = Field(None, ge=1, examples=[1920])
     height: int | None = Field(None, ge=1, examples=[1080])
+    distortion: list[float] | None = Field(None, min_length=1, max_length=2)
 
 
 class DeviceCameraOut(BaseModel):

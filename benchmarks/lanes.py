@@ -3,7 +3,7 @@ and cameras the lane network never saw), scored with the OpenLane metric, with t
 and with the camera ``lanemap calibrate`` fits to each segment.
 
     python benchmarks/lanes.py [--checkpoint tiny=LANES.pt --checkpoint tiny_no_bev=...]
-        [--every 10] [--no-self-calibrated]
+        [--every 10] [--no-self-calibrated] [--mirror]
 
 Prints one row per (checkpoint, second stage or not, camera): F1, category accuracy (%), x
 and z errors near/far (m); segments whose calibration has no focal length are left out of the
@@ -73,11 +73,16 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--every", type=int, default=10, help="score every n-th frame")
     parser.add_argument("--no-self-calibrated", action="store_true")
+    parser.add_argument(
+        "--mirror", action="store_true", help="average each frame with its mirror (slower)"
+    )
     args = parser.parse_args()
     detectors = {}
     for item in args.checkpoint or [f"tiny={DEFAULT_LANES_CHECKPOINT}"]:
         name, _, path = item.partition("=")
-        detectors[name] = NetworkLaneDetector(Path(path), refine=False, extend=False)
+        detectors[name] = NetworkLaneDetector(
+            Path(path), refine=False, extend=False, mirror=args.mirror
+        )
     estimator = None if args.no_self_calibrated else NetworkCameraEstimator()
     scores: dict[tuple[str, str], list] = {}
     uncalibrated = 0
@@ -102,7 +107,8 @@ def main() -> None:
                     ):
                         pred = [Lane(d.points, d.category) for d in lanes]
                         scores.setdefault((name + stage, cam), []).append(score_frame(gt, pred))
-    print(f"3D lanes on {len(folders)} held-out segments, every {args.every}th frame")
+    mirrored = ", each averaged with its mirror" if args.mirror else ""
+    print(f"3D lanes on {len(folders)} held-out segments, every {args.every}th frame{mirrored}")
     if estimator is not None:
         print(f"({uncalibrated} segments never turned enough for a focal length: true camera only)")
     header = f"{'network':<28} {'camera':<16} {'F1':>6} {'cat':>6}"

@@ -15,7 +15,7 @@ Prints one table (the network alone; with the second stage, ``model.lane_refine`
 the lanes then carried on to the frame's bottom, ``model.lane_extension``, as the service
 does), and writes overlays (the last, in the web page's category colours) to ``docs/real/``:
 
-    python benchmarks/lanes_real.py [--checkpoint lanes.pt] [--no-overlays]
+    python benchmarks/lanes_real.py [--checkpoint lanes.pt] [--no-overlays] [--mirror]
 """
 
 from __future__ import annotations
@@ -184,12 +184,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", default=None, help="default: the shipped lane network")
     parser.add_argument("--no-overlays", action="store_true", help="write no images to docs/")
+    parser.add_argument(
+        "--mirror", action="store_true", help="average each frame with its mirror (slower)"
+    )
     args = parser.parse_args()
     overlays = not args.no_overlays
     stages = (("network alone", False, False), ("with the second stage", True, False),
               ("second stage, carried to the frame's bottom", True, True))  # fmt: skip
     for stage, refine, extend in stages:  # the overlays show the last: what the service does
-        detector = NetworkLaneDetector(args.checkpoint, refine=refine, extend=extend)
+        detector = NetworkLaneDetector(
+            args.checkpoint, refine=refine, extend=extend, mirror=args.mirror
+        )
         last = extend
         for name, run in (("OpenLane, true camera", openlane),
                           ("TuSimple, nominal camera", tusimple),

@@ -12,8 +12,9 @@ between ``MIN_SLANT_DEG`` and ``MAX_SLANT_DEG`` from the horizontal and at least
 segment length points at (a segment agrees when its direction is within ``AGREE_DEG`` of the
 way to the point), which is then refitted by least squares over the agreeing segments. A frame
 answers only where segments leaning both ways agree (one line alone fixes no point on it),
-the point lies above all of them and within ``MAX_OFF_AXIS_DEG`` of the optical axis. On a curve the point follows the tangent of the near road,
-so a segment's value is the median over its frames (``segment_angles``).
+the point lies above all of them and within ``MAX_OFF_AXIS_DEG`` of the optical axis. On a
+curve the point follows the tangent of the near road, so a segment's value is the median over
+its frames (``segment_angles``).
 """
 
 from __future__ import annotations

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-_MIRRORED = {5: 6, 6: 5, 11: 12, 12: 11, 20: 21, 21: 20}
-_FLIP = np.diag([-1.0, 1.0, 1.0, 1.0])
+MIRRORED_CATEGORIES = {5: 6, 6: 5, 11: 12, 12: 11, 20: 21, 21: 20}
+FLIP_X = np.diag([-1.0, 1.0, 1.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -35,9 +35,9 @@ def mirror_sample(image, depth, K, T_cam_from_ego, lanes, categories):
     W = image.shape[-1]
     K = K.copy()
     K[0, 2] = W - K[0, 2]
-    T = _FLIP @ T_cam_from_ego @ _FLIP
+    T = FLIP_X @ T_cam_from_ego @ FLIP_X
     lanes = [p * np.array([-1.0, 1.0, 1.0]) for p in lanes]
-    categories = [_MIRRORED.get(int(c), int(c)) for c in categories]
+    categories = [MIRRORED_CATEGORIES.get(int(c), int(c)) for c in categories]
     return image.flip(-1), depth.flip(-1), K, T, lanes, categories
 
 

@@ -12,11 +12,12 @@ import torch
 from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT, DEFAULT_LANES_CHECKPOINT
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run as load_depth_run
-from model.lane_anchors import ANCHOR_Y
+from model.lane_anchors import ANCHOR_Y, anchor_set
 from model.lane_decode import DetectedLane, decode_lanes
 from model.lane_extension import extended_to_frame
 from model.lane_refine import refine_lanes
 from model.lane_trainer import load_run as load_lane_run
+from model.mirror_average import averaged, mirror_permutation, mirrored_camera
 
 
 class NetworkLaneDetector:
@@ -27,10 +28,12 @@ class NetworkLaneDetector:
         device: str | None = None,
         refine: bool = True,
         extend: bool = True,
+        mirror: bool = False,
     ):
         """``refine``: the second stage (``model.lane_refine``) on every detection;
         ``extend``: each lane carried on towards the car within the frame
-        (``model.lane_extension``), after the second stage."""
+        (``model.lane_extension``), after the second stage; ``mirror``: the network's
+        proposals averaged with those of the mirrored frame (``model.mirror_average``)."""
         path = Path(checkpoint) if checkpoint else DEFAULT_LANES_CHECKPOINT
         if not path.exists():
             raise FileNotFoundError(
@@ -44,6 +47,12 @@ class NetworkLaneDetector:
         self.size = self.net.config.size
         self.refine = refine
         self.extend = extend
+        self.mirror_perm = None
+        if mirror:
+            perm = torch.from_numpy(mirror_permutation(anchor_set()))
+            if not torch.allclose(self.net.anchor_x.cpu()[perm], -self.net.anchor_x.cpu()):
+                raise ValueError(f"{path}: its anchors are not the symmetric set it mirrors")
+            self.mirror_perm = perm
 
     @torch.no_grad()
     def detect(
@@ -55,19 +64,22 @@ class NetworkLaneDetector:
         small = cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
         scale = np.diag([self.size[0] / w, self.size[1] / h, 1.0])
         x = torch.from_numpy(small).permute(2, 0, 1)[None].float().to(self.device) / 255.0
+        Ks, T = scale @ K, T_cam_from_ego
+        cams = [(Ks, T)]
+        if self.mirror_perm is not None:
+            x = torch.cat([x, x.flip(-1)])
+            cams.append(mirrored_camera(Ks, T, self.size[0]))
         depth = depth_from_disparity(self.depth_net(x)[0])
 
-        def tensor(a):
-            return torch.tensor(np.asarray(a), dtype=torch.float32, device=self.device)[None]
+        def tensor(arrays):
+            return torch.tensor(np.stack(arrays), dtype=torch.float32, device=self.device)
 
-        out = self.net(x, depth, tensor(scale @ K), tensor(T_cam_from_ego))
-        lanes = decode_lanes(
-            out.logits[0],
-            self.net.anchor_x + out.dx[0],
-            self.net.anchor_z + out.dz[0],
-            out.vis_logit[0],
-            ANCHOR_Y,
-        )
+        out = self.net(x, depth, tensor([c[0] for c in cams]), tensor([c[1] for c in cams]))
+        logits, dx, dz, vis = (out.logits[0], out.dx[0], out.dz[0], out.vis_logit[0])
+        if self.mirror_perm is not None:
+            perm = self.mirror_perm.to(self.device)
+            logits, dx, dz, vis = averaged(out.logits, out.dx, out.dz, out.vis_logit, perm)
+        lanes = decode_lanes(logits, self.net.anchor_x + dx, self.net.anchor_z + dz, vis, ANCHOR_Y)
         if self.refine:
             lanes = refine_lanes(image, K, T_cam_from_ego, lanes)
         return extended_to_frame(lanes, K, T_cam_from_ego, w, h) if self.extend else lanes

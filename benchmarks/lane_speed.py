@@ -10,9 +10,10 @@ measured in the same run, and the peak resident memory.
 
 Then the lane worker's work per detected frame with the shipped weights, end to end: decoding
 a frame of a real H.264 file (a 480x320 simulator clip recorded once under
-benchmarks/.data/lane_speed), the network with the proposals' decoding, the second stage, and
-following the lanes through the clip (``fusion.lane_tracking``, its time over the clip shared
-out per frame).
+benchmarks/.data/lane_speed), the network with the proposals' decoding, the second stage, the
+lanes carried to the frame's bottom, and following the lanes through the clip
+(``fusion.lane_tracking``, its time over the clip shared out per frame); and the network
+averaged with the mirrored frame (``model.mirror_average``, off by default) instead.
 
     python benchmarks/lane_speed.py [--runs 20] [--threads N] [--no-end-to-end]
 """
@@ -86,6 +87,7 @@ def end_to_end() -> None:
     from geometry.camera_file import camera_from_json
     from geometry.transforms import transform_points
     from model.lane_detector import NetworkLaneDetector
+    from model.lane_extension import extended_to_frame
     from model.lane_refine import refine_lanes
     from model.segment_data import decode_video
 
@@ -99,16 +101,25 @@ def end_to_end() -> None:
     poses = json.loads((folder / "poses.json").read_text())["frames"]
     T = np.array([f["T_enu_from_ego"] for f in poses])
     picked = np.arange(0, len(frames), 2)  # 30 frames
-    detector = NetworkLaneDetector(refine=False, device="cpu")
-    detector.detect(frames[0], camera.K, camera.T_cam_from_ego)  # warm-up
-    network_s, refine_s, found = [], [], []
+    detector = NetworkLaneDetector(refine=False, extend=False, device="cpu")
+    mirrored = NetworkLaneDetector(refine=False, extend=False, mirror=True, device="cpu")
+    for d in (detector, mirrored):
+        d.detect(frames[0], camera.K, camera.T_cam_from_ego)  # warm-up
+    network_s, mirror_s, refine_s, extend_s, found = [], [], [], [], []
+    h, w = frames.shape[1:3]
     for i in picked:
+        start = time.perf_counter()
+        mirrored.detect(frames[i], camera.K, camera.T_cam_from_ego)
+        mirror_s.append(time.perf_counter() - start)
         start = time.perf_counter()
         lanes = detector.detect(frames[i], camera.K, camera.T_cam_from_ego)
         network_s.append(time.perf_counter() - start)
         start = time.perf_counter()
         lanes = refine_lanes(frames[i], camera.K, camera.T_cam_from_ego, lanes)
         refine_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        lanes = extended_to_frame(lanes, camera.K, camera.T_cam_from_ego, w, h)
+        extend_s.append(time.perf_counter() - start)
         found += [FrameLane(transform_points(T[i], ln.points), ln.category, ln.score, int(i))
                   for ln in lanes if len(ln.points) >= 2]  # fmt: skip
     start = time.perf_counter()
@@ -117,6 +128,7 @@ def end_to_end() -> None:
         ("decode one frame (H.264, 480x320)", statistics.median(decode_s)),
         ("network + proposals", statistics.median(network_s)),
         ("second stage", statistics.median(refine_s)),
+        ("lanes carried to the frame's bottom", statistics.median(extend_s)),
         ("tracking (per frame, over the clip)", (time.perf_counter() - start) / len(picked)),
     ]
     total = sum(s for _, s in rows)
@@ -124,8 +136,12 @@ def end_to_end() -> None:
     print(f"{'step':<40} {'ms':>7} {'frames/s':>9}")
     for name, s in rows:
         print(f"{name:<40} {1000 * s:7.1f} {1 / s:9.2f}")
-    name = "decode + network + second stage + tracking"
+    name = "all of the above (the lane worker)"
     print(f"{name:<40} {1000 * total:7.1f} {1 / total:9.2f}")
+    mirror = statistics.median(mirror_s)
+    all_mirrored = total + mirror - statistics.median(network_s)
+    name = "the network mirror-averaged instead"
+    print(f"{name:<40} {1000 * mirror:7.1f} {1 / mirror:9.2f}   (all: {1 / all_mirrored:.2f})")
 
 
 def main() -> None:

@@ -50,7 +50,8 @@ class NetworkLaneDetector:
         self.mirror_perm = None
         if mirror:
             perm = torch.from_numpy(mirror_permutation(anchor_set()))
-            if not torch.allclose(self.net.anchor_x.cpu()[perm], -self.net.anchor_x.cpu()):
+            x = self.net.anchor_x.cpu()
+            if len(x) != len(perm) or not torch.allclose(x[perm], -x):
                 raise ValueError(f"{path}: its anchors are not the symmetric set it mirrors")
             self.mirror_perm = perm
 

@@ -32,8 +32,11 @@ def extended_to_frame(
     out = []
     for lane in lanes:
         pts = lane.points
+        if len(pts) < 2:
+            out.append(lane)
+            continue
         ys = np.arange(pts[0, 1] - STEP_M, NEAR_M - 1e-9, -STEP_M)  # nearest last
-        if len(pts) < 2 or not len(ys):
+        if not len(ys):
             out.append(lane)
             continue
         first = pts[pts[:, 1] <= pts[0, 1] + FIT_M]

@@ -156,8 +156,10 @@ def calibrate_frames(
         straight = camera.backproject(np.asarray(foe)[None], np.ones(1))
     else:
         straight = travel[np.abs(rz) < STRAIGHT_RZ]
-    # The pitch from the road's vanishing point, at roll 0: the roll moves it by the yaw
-    # times the roll's sine, hundredths of a degree for a dashcam's few degrees of each.
+    # The pitch from the road's vanishing point, at roll 0. A roll mixes the point's sideways
+    # offset into the pitch (0.15 deg at 3 deg of roll and of yaw), but the road plane's roll
+    # is itself about 0.9 deg off (median): at it, the held-out sweep's pitch error went from
+    # 0.384 to 0.404 deg (segments given a focal length), so it is not used.
     looked = np.linspace(0, n - 1, min(VANISHING_FRAMES, n)).astype(int)
     vanishing = segment_angles((frames[i] for i in looked), camera.K, looked / fps)
     centre = np.array([principal_point])

@@ -7,6 +7,7 @@ from geometry.camera_file import camera_from_json
 from model.inference import NetworkLaneDetector, read_frames
 from model.lane_anchors import ANCHOR_Y, anchor_set
 from model.lane_augment import MIRRORED_CATEGORIES
+from model.lane_targets import CLASSES
 from model.mirror_average import averaged, class_permutation, mirror_permutation, mirrored_camera
 
 
@@ -22,7 +23,7 @@ def test_a_mirror_that_agrees_averages_to_the_frames_own_answer():
     rng = np.random.default_rng(0)
     anchors = anchor_set()
     perm = torch.from_numpy(mirror_permutation(anchors))
-    M, N, C = len(anchors), len(ANCHOR_Y), 22
+    M, N, C = len(anchors), len(ANCHOR_Y), CLASSES
     logits = torch.from_numpy(rng.normal(size=(M, C))).float()
     dx, dz, vis = (torch.from_numpy(rng.normal(size=(M, N))).float() for _ in range(3))
     cls = class_permutation(C)
@@ -36,10 +37,11 @@ def test_a_mirror_that_agrees_averages_to_the_frames_own_answer():
 
 
 def test_left_and_right_categories_swap_and_the_camera_mirrors():
-    perm = class_permutation(22)
+    perm = class_permutation(CLASSES)  # background + categories 1..20, kerbs folded into 20
     for a, b in MIRRORED_CATEGORIES.items():
-        assert perm[a] == b
-    assert perm[1] == 1 and perm[0] == 0
+        if max(a, b) < CLASSES:
+            assert perm[a] == b
+    assert perm[1] == 1 and perm[0] == 0 and perm[20] == 20  # one kerb class: no swap
     K = np.array([[300.0, 0, 120.0], [0, 300.0, 80.0], [0, 0, 1]])
     T = np.eye(4)
     T[:3, 3] = [0.3, -1.5, 0.2]

@@ -49,42 +49,51 @@ class VanishingPoint:
     segments: int  # agreeing segments
 
 
-def _segments(gray: np.ndarray) -> np.ndarray:
-    """``(N, 4)`` segments ``x1, y1, x2, y2`` at the working scale, those that can be a
-    road line's: low enough, slanted, long enough."""
+@dataclass(frozen=True)
+class _Lines:
+    """The candidate segments at the working scale, with what every RANSAC round reads."""
+
+    mid: np.ndarray  # (N, 2)
+    unit: np.ndarray  # (N, 2) directions
+    normal: np.ndarray  # (N, 2), with ``offset``: normal . p = offset on the line
+    offset: np.ndarray
+    length: np.ndarray
+    lean: np.ndarray  # sign of dx * dy: image rows grow downwards, > 0 right of the point
+
+
+def _lines(gray: np.ndarray) -> _Lines:
+    """The segments (OpenCV's LSD) that can be a road line's: low enough, slanted, long
+    enough."""
     h, w = gray.shape
     found = cv2.createLineSegmentDetector().detect(gray)[0]
-    if found is None:
-        return np.zeros((0, 4))
-    seg = found.reshape(-1, 4).astype(float)
+    seg = np.zeros((0, 4)) if found is None else found.reshape(-1, 4).astype(float)
     d = seg[:, 2:] - seg[:, :2]
     length = np.hypot(d[:, 0], d[:, 1])
     slant = np.degrees(np.arctan2(np.abs(d[:, 1]), np.abs(d[:, 0])))
-    mid_y = 0.5 * (seg[:, 1] + seg[:, 3])
+    mid = 0.5 * (seg[:, :2] + seg[:, 2:])
     keep = (
         (length >= MIN_LENGTH * w)
         & (slant >= MIN_SLANT_DEG)
         & (slant <= MAX_SLANT_DEG)
-        & (mid_y >= TOP * h)
-        & (mid_y <= BOTTOM * h)
+        & (mid[:, 1] >= TOP * h)
+        & (mid[:, 1] <= BOTTOM * h)
     )
-    return seg[keep]
+    d, length, mid = d[keep], length[keep], mid[keep]
+    unit = d / length[:, None]
+    normal = np.stack([-unit[:, 1], unit[:, 0]], 1)
+    return _Lines(mid, unit, normal, (normal * mid).sum(1), length, np.sign(d[:, 0] * d[:, 1]))
 
 
-def _agreeing(seg: np.ndarray, point: np.ndarray) -> np.ndarray:
+def _agreeing(lines: _Lines, point: np.ndarray) -> np.ndarray:
     """Which segments point at ``point`` (within ``AGREE_DEG``) and lie below it."""
-    mid = 0.5 * (seg[:, :2] + seg[:, 2:])
-    d = seg[:, 2:] - seg[:, :2]
-    to = point[None] - mid
-    cos = np.abs((d * to).sum(1)) / (np.hypot(*d.T) * np.hypot(*to.T) + 1e-9)
-    return (cos >= np.cos(np.radians(AGREE_DEG))) & (mid[:, 1] > point[1])
+    to = point[None] - lines.mid
+    cos = np.abs((lines.unit * to).sum(1)) / (np.hypot(*to.T) + 1e-9)
+    return (cos >= np.cos(np.radians(AGREE_DEG))) & (lines.mid[:, 1] > point[1])
 
 
-def _least_squares(seg: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """The point nearest (weighted squared distance) to the segments' infinite lines."""
-    d = seg[:, 2:] - seg[:, :2]
-    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.hypot(*d.T)[:, None]
-    c = (n * seg[:, :2]).sum(1)
+def _least_squares(lines: _Lines, pick: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """The point nearest (weighted squared distance) to the picked segments' infinite lines."""
+    n, c = lines.normal[pick], lines.offset[pick]
     A = (n * weight[:, None]).T @ n
     return np.linalg.solve(A + 1e-9 * np.eye(2), (n * weight[:, None]).T @ c)
 
@@ -100,29 +109,27 @@ def vanishing_point(image: np.ndarray, K: np.ndarray, seed: int = 0) -> Vanishin
     w = gray.shape[1]
     centre = K[:2, 2] * scale
     reach = np.tan(np.radians(MAX_OFF_AXIS_DEG)) * np.array([K[0, 0], K[1, 1]]) * scale
-    seg = _segments(gray)
-    if len(seg) < 2:
+    lines = _lines(gray)
+    if len(lines.length) < 2:
         return None
-    d = seg[:, 2:] - seg[:, :2]
-    length = np.hypot(*d.T)
-    leans = np.sign(d[:, 0] * d[:, 1])  # image rows grow downwards: > 0 right of the point
+    length, leans = lines.length, lines.lean
     rng = np.random.default_rng(seed)
-    pairs = rng.choice(len(seg), size=(ITERATIONS, 2), p=length / length.sum())
+    pairs = rng.choice(len(length), size=(ITERATIONS, 2), p=length / length.sum())
     best, best_score = None, 0.0
-    for i, j in pairs:
-        if leans[i] == leans[j]:
+    for pair in pairs:
+        if leans[pair[0]] == leans[pair[1]]:
             continue
-        point = _least_squares(seg[[i, j]], np.ones(2))
+        point = _least_squares(lines, pair, np.ones(2))
         if (np.abs(point - centre) > reach).any():
             continue
-        score = length[_agreeing(seg, point)].sum()
+        score = length[_agreeing(lines, point)].sum()
         if score > best_score:
             best, best_score = point, score
     if best is None:
         return None
-    agree = _agreeing(seg, best)
-    point = _least_squares(seg[agree], length[agree])
-    agree = _agreeing(seg, point)
+    agree = _agreeing(lines, best)
+    point = _least_squares(lines, agree, length[agree])
+    agree = _agreeing(lines, point)
     if (np.abs(point - centre) > reach).any():
         return None
     sides = [length[agree & (leans == s)].sum() for s in (-1.0, 1.0)]

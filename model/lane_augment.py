@@ -29,13 +29,17 @@ class Augmentation:
     noise_max: float = 0.02  # sensor noise sigma, up to this (fraction of full scale)
 
 
+def mirrored_camera(K: np.ndarray, T_cam_from_ego: np.ndarray, width: int):
+    """``K``, ``T`` of the same camera seeing its ``width`` px frame flipped left to right."""
+    K = np.array(K, dtype=float)
+    K[0, 2] = width - K[0, 2]
+    return K, FLIP_X @ T_cam_from_ego @ FLIP_X
+
+
 def mirror_sample(image, depth, K, T_cam_from_ego, lanes, categories):
     """The left-right mirror of one sample: ``image (3, H, W)`` and ``depth (1, H, W)``
     tensors, ``K``, ``T`` (numpy), ``lanes`` ego points ``(n, 3)``, OpenLane categories."""
-    W = image.shape[-1]
-    K = K.copy()
-    K[0, 2] = W - K[0, 2]
-    T = FLIP_X @ T_cam_from_ego @ FLIP_X
+    K, T = mirrored_camera(K, T_cam_from_ego, image.shape[-1])
     lanes = [p * np.array([-1.0, 1.0, 1.0]) for p in lanes]
     categories = [MIRRORED_CATEGORIES.get(int(c), int(c)) for c in categories]
     return image.flip(-1), depth.flip(-1), K, T, lanes, categories

@@ -13,11 +13,12 @@ from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT, DEFAULT_LANES_CHECKPOINT
 from model.depth_net import depth_from_disparity
 from model.depth_trainer import load_run as load_depth_run
 from model.lane_anchors import ANCHOR_Y, anchor_set
+from model.lane_augment import mirrored_camera
 from model.lane_decode import DetectedLane, decode_lanes
 from model.lane_extension import extended_to_frame
 from model.lane_refine import refine_lanes
 from model.lane_trainer import load_run as load_lane_run
-from model.mirror_average import averaged, mirror_permutation, mirrored_camera
+from model.mirror_average import averaged, mirror_permutation
 
 
 class NetworkLaneDetector:

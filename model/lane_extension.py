@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from geometry.camera import project_with, projection_image_from_ego
+from geometry.camera import PinholeCamera, project_with, projection_image_from_ego
 from model.lane_decode import DetectedLane
 
 NEAR_M = 3.0  # the OpenLane metric's first sample
@@ -29,6 +29,7 @@ def extended_to_frame(
     """Every lane continued towards the car while it stays inside the ``width`` x ``height``
     frame of the camera ``K`` at ``T_cam_from_ego``."""
     P = projection_image_from_ego(K, T_cam_from_ego)
+    frame = PinholeCamera(K[0, 0], K[1, 1], K[0, 2], K[1, 2], width, height)
     out = []
     for lane in lanes:
         pts = lane.points
@@ -44,13 +45,7 @@ def extended_to_frame(
         (ax, bx), (az, bz) = (np.polyfit(first[:, 1], first[:, c], 1) for c in (0, 2))
         ahead = np.stack([ax * ys + bx, ys, az * ys + bz], 1)
         uv, depth = project_with(P, ahead)
-        inside = (
-            (depth > MIN_DEPTH_M)
-            & (uv[:, 0] >= 0)
-            & (uv[:, 0] < width)
-            & (uv[:, 1] >= 0)
-            & (uv[:, 1] < height)
-        )
+        inside = (depth > MIN_DEPTH_M) & frame.in_image(uv)
         n = len(ys) if inside.all() else int(np.argmin(inside))  # up to the first outside
         out.append(replace(lane, points=np.concatenate([ahead[:n][::-1], pts])))
     return out

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from model.lane_anchors import AnchorSet
-from model.lane_augment import FLIP_X, MIRRORED_CATEGORIES
+from model.lane_augment import MIRRORED_CATEGORIES
 
 
 def mirror_permutation(anchors: AnchorSet) -> np.ndarray:
@@ -33,13 +33,6 @@ def mirror_permutation(anchors: AnchorSet) -> np.ndarray:
         )  # fmt: skip
     except KeyError:
         raise ValueError("the anchor set is not left-right symmetric") from None
-
-
-def mirrored_camera(K: np.ndarray, T_cam_from_ego: np.ndarray, width: int):
-    """``K``, ``T`` of the same camera seeing the frame flipped left to right."""
-    K = np.array(K, dtype=float)
-    K[0, 2] = width - K[0, 2]
-    return K, FLIP_X @ T_cam_from_ego @ FLIP_X
 
 
 def class_permutation(n_classes: int) -> torch.Tensor:

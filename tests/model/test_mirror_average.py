@@ -6,9 +6,9 @@ import torch
 from geometry.camera_file import camera_from_json
 from model.inference import NetworkLaneDetector, read_frames
 from model.lane_anchors import ANCHOR_Y, anchor_set
-from model.lane_augment import MIRRORED_CATEGORIES
+from model.lane_augment import MIRRORED_CATEGORIES, mirrored_camera
 from model.lane_targets import CLASSES
-from model.mirror_average import averaged, class_permutation, mirror_permutation, mirrored_camera
+from model.mirror_average import averaged, class_permutation, mirror_permutation
 
 
 def test_every_anchor_has_its_mirror_image():

@@ -33,7 +33,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from model.depth3dlane import Depth3DLane, lane_net_config
-from model.depth_net import DepthNet, depth_from_disparity
+from model.depth_net import DepthNet, metric_depth
 from model.depth_training import depth_config
 
 CLIP = Path(__file__).parent / ".data" / "lane_speed"
@@ -53,8 +53,9 @@ def matmul_gflops(n: int = 2048, runs: int = 5) -> float:
 def pipeline(name: str):
     net = Depth3DLane(lane_net_config(name)).eval()
     # Each configuration with its own depth network: ``paper`` (and ``paper_no_bev``) run the
-    # Lite-Mono base at their input size, ``tiny`` the narrow one.
-    depth_net = DepthNet(depth_config(name.removesuffix("_no_bev")).depth).eval()
+    # Lite-Mono base at their input size, ``tiny`` and ``tiny384`` the narrow one at 256x160.
+    depth_cfg = depth_config("paper" if name.startswith("paper") else "tiny")
+    depth_net = DepthNet(depth_cfg.depth).eval()
     W, H = net.config.size
     K = torch.tensor([[0.8 * W, 0, W / 2], [0, 0.8 * W, H / 2], [0, 0, 1.0]])[None]
     T = torch.eye(4)[None]
@@ -64,7 +65,7 @@ def pipeline(name: str):
 
     @torch.no_grad()
     def run():
-        depth = depth_from_disparity(depth_net(image)[0])
+        depth = metric_depth(depth_net, image, depth_cfg.size)
         return net(image, depth, K, T)
 
     return run

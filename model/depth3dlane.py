@@ -6,8 +6,9 @@ visibility).
 
 The depth map comes in as an input: the depth network is trained and frozen apart
 (``model.depth_trainer``) and run by the caller. Two registered configurations, built by plain
-functions: ``paper`` (320x480, torchvision's ResNet-18 widths) and ``tiny`` (the same
-structure, narrower and smaller, for two CPU cores); each also ``..._no_bev``, the front view
+functions: ``paper`` (320x480, torchvision's ResNet-18 widths), ``tiny`` (the same
+structure, narrower and smaller, for two CPU cores) and ``tiny384`` (tiny's weights at 384x256,
+the input's aspect; it starts from a trained ``tiny``); each also ``..._no_bev``, the front view
 alone, for the paper's ablation.
 """
 
@@ -63,10 +64,16 @@ def lane_net_tiny() -> LaneNetConfig:
     )  # fmt: skip
 
 
+def lane_net_tiny384() -> LaneNetConfig:
+    """``tiny`` at 384x256: a thin line that covers 1.6 px at 256 px across covers 2.4; every
+    weight has tiny's shape, so a trained ``tiny`` is its starting point."""
+    return replace(lane_net_tiny(), name="tiny384", size=(384, 256))
+
+
 def lane_net_config(name: str) -> LaneNetConfig:
-    """``paper``, ``tiny``, ``paper_no_bev`` or ``tiny_no_bev``."""
+    """``paper``, ``tiny`` or ``tiny384``, each optionally ``_no_bev``."""
     base, _, variant = name.partition("_")
-    builders = {"paper": lane_net_paper, "tiny": lane_net_tiny}
+    builders = {"paper": lane_net_paper, "tiny": lane_net_tiny, "tiny384": lane_net_tiny384}
     if base not in builders or variant not in ("", "no_bev"):
         raise ValueError(f"unknown lane network config {name!r}; {sorted(builders)} (+ _no_bev)")
     cfg = builders[base]()

@@ -24,7 +24,7 @@ from torch.utils.data import Dataset
 from geometry.camera_file import read_camera
 from geometry.openlane import ego_from_openlane_extrinsic
 from geometry.transforms import se3_inverse
-from model.depth_net import DepthNet, depth_from_disparity
+from model.depth_net import DepthNet, metric_depth
 from model.lane_anchors import ANCHOR_Y
 from model.lane_augment import Augmentation, mirror_sample, photometric
 from model.lane_targets import LaneTargets, lane_targets
@@ -112,8 +112,11 @@ class LaneDataset(Dataset):
         batch: int = 8,
         augment: Augmentation | None = None,
         seed: int = 0,
+        depth_size: tuple[int, int] | None = None,
     ):
-        """``augment``: mirror and jitter each sample as it is read (training only)."""
+        """``augment``: mirror and jitter each sample as it is read (training only);
+        ``depth_size``: the (W, H) the depth network runs at (``metric_depth``; default the
+        samples' own)."""
         self.samples = samples
         self.augment = augment
         self.generator = torch.Generator().manual_seed(seed)
@@ -122,7 +125,8 @@ class LaneDataset(Dataset):
         with torch.no_grad():
             for start in range(0, len(samples), batch):
                 images = torch.stack([_image(s) for s in samples[start : start + batch]])
-                self.depths += list(depth_from_disparity(depth_net(images)[0]))
+                size = depth_size or (images.shape[-1], images.shape[-2])
+                self.depths += list(metric_depth(depth_net, images, size))
 
     def __len__(self) -> int:
         return len(self.samples)

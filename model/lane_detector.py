@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from model.checkpoint import DEFAULT_DEPTH_CHECKPOINT, DEFAULT_LANES_CHECKPOINT
-from model.depth_net import depth_from_disparity
+from model.depth_net import metric_depth
 from model.depth_trainer import load_run as load_depth_run
 from model.lane_anchors import ANCHOR_Y, anchor_set
 from model.lane_augment import mirrored_camera
@@ -44,7 +44,9 @@ class NetworkLaneDetector:
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         self.net = load_lane_run(path).net.to(self.device).eval()
         depth_path = Path(depth_checkpoint) if depth_checkpoint else DEFAULT_DEPTH_CHECKPOINT
-        self.depth_net = load_depth_run(depth_path).depth_net.to(self.device).eval()
+        depth_run = load_depth_run(depth_path)
+        self.depth_net = depth_run.depth_net.to(self.device).eval()
+        self.depth_size = depth_run.config.size
         self.size = self.net.config.size
         self.refine = refine
         self.extend = extend
@@ -71,7 +73,7 @@ class NetworkLaneDetector:
         if self.mirror_perm is not None:
             x = torch.cat([x, x.flip(-1)])
             cams.append(mirrored_camera(Ks, T, self.size[0]))
-        depth = depth_from_disparity(self.depth_net(x)[0])
+        depth = metric_depth(self.depth_net, x, self.depth_size)
 
         def tensor(arrays):
             return torch.tensor(np.stack(arrays), dtype=torch.float32, device=self.device)

@@ -154,9 +154,10 @@ def train(
         run = new_run(lane_training_config(config))
         if init is not None:
             start = load_run(init)
-            if start.config.net != run.config.net:
+            theirs, ours = start.net.state_dict(), run.net.state_dict()
+            if {k: v.shape for k, v in theirs.items()} != {k: v.shape for k, v in ours.items()}:
                 raise ValueError(f"{init} is a {start.config.net} network, not {config}")
-            run.net.load_state_dict(start.net.state_dict())
+            run.net.load_state_dict(theirs)
     cfg = run.config
     given = {"epochs": epochs, "batch_size": batch_size, "every": every}
     if lr is not None:
@@ -164,10 +165,11 @@ def train(
     given = {k: v for k, v in given.items() if v is not None}
     if given:
         cfg = run.config = LaneTrainingConfig(**{**asdict(cfg), **given})
-    depth_net = load_depth_run(depth_checkpoint or DEFAULT_DEPTH_CHECKPOINT).depth_net
+    depth_run = load_depth_run(depth_checkpoint or DEFAULT_DEPTH_CHECKPOINT)
     samples = simulator_samples(Path(data), run.net.config.size, cfg.every)
-    dataset = LaneDataset(samples, depth_net, augment=Augmentation() if cfg.augment else None,
-                          seed=run.step)  # fmt: skip
+    dataset = LaneDataset(samples, depth_run.depth_net, seed=run.step,
+                          augment=Augmentation() if cfg.augment else None,
+                          depth_size=depth_run.config.size)  # fmt: skip
     loader = DataLoader(
         dataset, batch_size=cfg.batch_size, shuffle=True, drop_last=True, collate_fn=collate,
         generator=torch.Generator().manual_seed(run.epoch),

@@ -66,8 +66,9 @@ def add_train_command(sub, positive) -> None:
     )
     tr.add_argument(
         "--config",
-        choices=["tiny", "paper", "tiny_no_bev", "paper_no_bev"],
-        help="default tiny (the _no_bev ones are for lanes)",
+        choices=["tiny", "paper", "tiny384", "tiny_no_bev", "paper_no_bev", "tiny384_no_bev"],
+        help="default tiny (tiny384 and the _no_bev ones are for lanes; tiny384 starts from "
+        "a trained tiny's --init)",
     )
     tr.add_argument("--depth-checkpoint", help="lanes: the frozen depth net (default: shipped)")
     tr.add_argument(

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from geometry.camera import project_with, projection_image_from_ego
-from model.depth_net import DepthNet
+from model.depth_net import DepthNet, metric_depth
 from model.depth_training import depth_config
 from model.lane_data import LaneDataset, collate, openlane_samples, simulator_samples
 
@@ -51,3 +52,19 @@ def test_simulator_samples_and_the_dataset_tensors(simulated):
     assert inputs["image"].shape == (2, 3, 160, 256) and inputs["depth"].shape == (2, 1, 160, 256)
     assert (inputs["depth"] > 0).all() and len(targets) == 2 and targets[0].x.shape[1] == 20
     assert torch.equal(inputs["K"][0], torch.tensor(samples[0].K, dtype=torch.float32))
+
+
+def test_depth_runs_at_the_depth_networks_own_size():
+    torch.manual_seed(0)
+    net = DepthNet(depth_config("tiny").depth).eval()
+    image = torch.rand(1, 3, 256, 384)
+    with torch.no_grad():
+        depth = metric_depth(net, image, (256, 160))
+        small = F.interpolate(image, size=(160, 256), mode="area")
+        direct = metric_depth(net, small, (256, 160))
+    assert depth.shape == (1, 1, 256, 384)
+    up = F.interpolate(direct, size=(256, 384), mode="bilinear", align_corners=False)
+    assert torch.allclose(depth, up)
+    # run at the image's size instead, the network sees other scales and answers otherwise
+    with torch.no_grad():
+        assert not torch.allclose(depth, metric_depth(net, image, (384, 256)), atol=1e-3)

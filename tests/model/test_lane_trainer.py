@@ -29,3 +29,22 @@ def test_train_lanes_checkpoints_resumes_and_exports(simulated, tmp_path, capsys
     log = [json.loads(line) for line in (tmp_path / "lanes.pt.log.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [1, 2, 3] and all(r["loss"] > 0 for r in log)
     assert "step 3" in capsys.readouterr().out
+
+
+def test_tiny384_starts_from_a_trained_tiny_and_refuses_another_shape(simulated, tmp_path):
+    data = str(simulated.request.out)
+    tiny, hr = tmp_path / "tiny.pt", tmp_path / "hr.pt"
+    base = ["train", "lanes", "--data", data, "--max-steps", "1", "--batch-size", "2", "--quiet"]
+    assert main([*base, "--out", str(tiny)]) == 0
+    assert main([*base, "--out", str(hr), "--config", "tiny384", "--init", str(tiny)]) == 0
+    start, run = load_run(tiny), load_run(hr)
+    assert run.config.net == "tiny384" and run.net.config.size == (384, 256)
+    # one step of Adam (rate 1e-3) from the same weights: each weight moved by about the rate
+    diffs = [
+        float((a - b).abs().max())
+        for a, b in zip(start.net.parameters(), run.net.parameters(), strict=True)
+    ]
+    assert max(diffs) < 3e-3
+    paper_out = tmp_path / "paper.pt"
+    args = ["--out", str(paper_out), "--config", "paper_no_bev", "--init", str(tiny)]
+    assert main([*base, *args]) == 2 and not paper_out.exists()

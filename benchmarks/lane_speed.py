@@ -1,21 +1,22 @@
 """Lane detection speed on this machine: batch 1, the whole forward pass (the depth network,
 the point cloud and both pathways of the lane network), for the ``tiny`` and ``paper``
-configurations with random weights (speed does not depend on training). Decoding (score
-threshold and NMS) is left out: with random weights nearly every anchor passes the threshold,
-which a trained network's scores do not.
+configurations (and ``tiny384``, tiny at 384x256) with random weights (speed does not depend
+on training). Decoding (score threshold and NMS) is left out: with random weights nearly every
+anchor passes the threshold, which a trained network's scores do not.
 
 Prints frames/s (median of timed runs), GFLOPs per frame (torch's FLOP counter: convolutions
 and matrix products), the achieved GFLOP/s as a fraction of a large fp32 matmul's GFLOP/s
 measured in the same run, and the peak resident memory.
 
-Then the lane worker's work per detected frame with the shipped weights, end to end: decoding
-a frame of a real H.264 file (a 480x320 simulator clip recorded once under
-benchmarks/.data/lane_speed), the network with the proposals' decoding, the second stage, the
+Then the lane worker's work per detected frame with the shipped weights (or each
+``--checkpoint``), end to end: decoding a frame of a real H.264 file (a 480x320 simulator clip
+recorded once under benchmarks/.data/lane_speed), the network with the proposals' decoding, the second stage, the
 lanes carried to the frame's bottom, and following the lanes through the clip
 (``fusion.lane_tracking``, its time over the clip shared out per frame); and the network
 averaged with the mirrored frame (``model.mirror_average``, off by default) instead.
 
     python benchmarks/lane_speed.py [--runs 20] [--threads N] [--no-end-to-end]
+        [--checkpoint NAME=LANES.pt ...]
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ def clip_folder() -> Path:
     return found[0].parent
 
 
-def end_to_end() -> None:
+def end_to_end(checkpoint: Path | None, label: str) -> None:
     from fusion.lane_tracking import track_lanes
     from fusion.types import FrameLane
     from geometry.camera_file import camera_from_json
@@ -102,8 +103,10 @@ def end_to_end() -> None:
     poses = json.loads((folder / "poses.json").read_text())["frames"]
     T = np.array([f["T_enu_from_ego"] for f in poses])
     picked = np.arange(0, len(frames), 2)  # 30 frames
-    detector = NetworkLaneDetector(refine=False, extend=False, device="cpu")
-    mirrored = NetworkLaneDetector(refine=False, extend=False, mirror=True, device="cpu")
+    detector = NetworkLaneDetector(checkpoint, refine=False, extend=False, device="cpu")
+    mirrored = NetworkLaneDetector(
+        checkpoint, refine=False, extend=False, mirror=True, device="cpu"
+    )
     for d in (detector, mirrored):
         d.detect(frames[0], camera.K, camera.T_cam_from_ego)  # warm-up
     network_s, mirror_s, refine_s, extend_s, found = [], [], [], [], []
@@ -133,7 +136,8 @@ def end_to_end() -> None:
         ("tracking (per frame, over the clip)", (time.perf_counter() - start) / len(picked)),
     ]
     total = sum(s for _, s in rows)
-    print(f"\nend to end per detected frame, shipped tiny weights ({len(picked)} frames)")
+    net = detector.net.config
+    print(f"\nend to end per detected frame, {label} ({net.name}, {len(picked)} frames)")
     print(f"{'step':<40} {'ms':>7} {'frames/s':>9}")
     for name, s in rows:
         print(f"{name:<40} {1000 * s:7.1f} {1 / s:9.2f}")
@@ -150,13 +154,17 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=20)
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--no-end-to-end", action="store_true", help="the networks' rows only")
+    parser.add_argument(
+        "--checkpoint", action="append", default=[], metavar="NAME=PATH",
+        help="end to end with these lane weights (repeatable); default: the shipped ones",
+    )  # fmt: skip
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
     peak = matmul_gflops()
     print(f"torch threads {torch.get_num_threads()}; fp32 matmul 2048^3: {peak:.1f} GFLOP/s")
     print(f"{'config':<14} {'frames/s':>9} {'GFLOPs/frame':>13} {'GFLOP/s':>8} {'of matmul':>10}")
-    for name in ("tiny", "tiny_no_bev", "paper", "paper_no_bev"):
+    for name in ("tiny", "tiny_no_bev", "tiny384", "paper", "paper_no_bev"):
         run = pipeline(name)
         run()  # warm-up
         with FlopCounterMode(display=False) as counter:
@@ -173,7 +181,9 @@ def main() -> None:
     rss_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     print(f"peak resident memory: {rss_gib:.2f} GiB")
     if not args.no_end_to_end:
-        end_to_end()
+        for spec in args.checkpoint or ["shipped weights="]:
+            label, _, path = spec.partition("=")
+            end_to_end(Path(path) if path else None, label)
 
 
 if __name__ == "__main__":

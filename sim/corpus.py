@@ -5,8 +5,9 @@ have lens distortion, and is recorded with domain randomisation (``SimulationReq
 ``corpus.json`` in the output lists what each world was recorded with; a world already listed
 there is skipped, so an interrupted run resumes where it stopped.
 
-Seeds start at ``first_seed`` (300 by default): the benchmarks' worlds (900-903, 950) and the
-tests' (0-11, 960) are never in a corpus made with the defaults.
+Seeds start at ``first_seed`` (300 by default); the tests' worlds (0-11, 960) and the
+benchmarks' (900-903, 950, 961, 970, the calibration sweep's 1100-1107, the device's 1200) are
+refused, whatever the first seed.
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from sim.recorder import SimulationRequest, simulate
 SIZES = ((480, 320), (480, 270), (448, 336))
 FRAME_RATES = (5.0, 7.5, 10.0, 15.0)
 #: Seeds held out for evaluation, refused as corpus worlds.
-HELD_OUT_SEEDS = frozenset(range(12)) | {900, 901, 902, 903, 950, 960}
+HELD_OUT_SEEDS = (
+    frozenset(range(12)) | {900, 901, 902, 903, 950, 960, 961, 970, 1200} | set(range(1100, 1108))
+)
 
 
 @dataclass(frozen=True)

@@ -56,8 +56,9 @@ def test_the_corpus_plans_every_preset_refuses_held_out_seeds_and_resumes(tmp_pa
     plan = plan_corpus(CorpusRequest(tmp_path, worlds=8))
     assert {w.preset for w in plan} == {"highway", "hills", "rural", "urban"}
     assert {w.distortion for w in plan} == {True, False}
-    with pytest.raises(ValueError, match="held out"):
-        plan_corpus(CorpusRequest(tmp_path, worlds=3, first_seed=958))
+    for first in (958, 1098, 1195):  # the tests' corner, the sweep's and the device's worlds
+        with pytest.raises(ValueError, match="held out"):
+            plan_corpus(CorpusRequest(tmp_path, worlds=6, first_seed=first))
     args = ["--out", str(tmp_path), "--worlds", "1", "--segments", "1", "--frames", "2"]
     assert main(["corpus", *args, "--workers", "1", "--quiet"]) == 0
     assert "1 worlds, 1 segments, 2 frames" in capsys.readouterr().out

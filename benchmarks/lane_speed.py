@@ -10,9 +10,9 @@ measured in the same run, and the peak resident memory.
 
 Then the lane worker's work per detected frame with the shipped weights (or each
 ``--checkpoint``), end to end: decoding a frame of a real H.264 file (a 480x320 simulator clip
-recorded once under benchmarks/.data/lane_speed), the network with the proposals' decoding, the second stage, the
-lanes carried to the frame's bottom, and following the lanes through the clip
-(``fusion.lane_tracking``, its time over the clip shared out per frame); and the network
+recorded once under benchmarks/.data/lane_speed), the network with the proposals' decoding,
+the second stage, the lanes carried to the frame's bottom, and following the lanes through the
+clip (``fusion.lane_tracking``, its time over the clip shared out per frame); and the network
 averaged with the mirrored frame (``model.mirror_average``, off by default) instead.
 
     python benchmarks/lane_speed.py [--runs 20] [--threads N] [--no-end-to-end]

@@ -1,11 +1,12 @@
-"""The lane network shipped in the repository loads through ``model.inference`` (no path
-given) and finds the lanes of a short town drive it never saw (the ``corner`` segment, seed
+"""The lane networks shipped in the repository load through ``model.inference`` (the default
+with no path given, ``lanes_tiny384.pt`` by its path) and find the lanes of a short town drive it never saw (the ``corner`` segment, seed
 960; the lane network trained on seeds 200-237), scored with the OpenLane metric
 against the simulator's ground truth with the true camera."""
 
 import json
 
 import numpy as np
+import pytest
 
 from geometry.camera_file import camera_from_json
 from model.inference import DEFAULT_LANES_CHECKPOINT, NetworkLaneDetector, read_frames
@@ -21,6 +22,8 @@ from model.openlane_metric import Lane, aggregate, score_frame
 BASELINE_LANE_WIDTH_M = 3.5
 MIN_F1_OVER_BASELINE = 2.0
 MAX_Z_NEAR_M = 0.20
+#: The other shipped lane network, not the default: tiny at 384x256 (model/checkpoints/README.md).
+TINY384 = DEFAULT_LANES_CHECKPOINT.with_name("lanes_tiny384.pt")
 
 
 def nominal_lanes() -> list[Lane]:
@@ -34,10 +37,17 @@ def test_the_shipped_lane_checkpoint_is_small_and_loads_by_default():
     assert NetworkLaneDetector().net.config.name == "tiny"
 
 
-def test_the_shipped_lane_checkpoint_finds_the_lanes_of_an_unseen_drive(corner):
+def test_the_384_checkpoint_is_small_and_loads_at_its_size():
+    assert TINY384.stat().st_size <= 30 * 2**20
+    net = NetworkLaneDetector(TINY384).net
+    assert net.config.name == "tiny384" and net.config.size == (384, 256)
+
+
+@pytest.mark.parametrize("checkpoint", [None, TINY384], ids=["default", "tiny384"])
+def test_the_shipped_lane_checkpoint_finds_the_lanes_of_an_unseen_drive(corner, checkpoint):
     camera = camera_from_json(json.loads((corner / "calibration.json").read_text()))
     frames, _ = read_frames(corner / "video.mp4")
-    detector = NetworkLaneDetector()
+    detector = NetworkLaneDetector(checkpoint)
     scores, baseline = [], []
     for i in range(0, len(frames), 6):
         _, truth = read_ground_truth(corner / "lanes" / f"{i:06d}.json")

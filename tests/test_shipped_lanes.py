@@ -1,7 +1,7 @@
 """The lane networks shipped in the repository load through ``model.inference`` (the default
-with no path given, ``lanes_tiny384.pt`` by its path) and find the lanes of a short town drive it never saw (the ``corner`` segment, seed
-960; the lane network trained on seeds 200-237), scored with the OpenLane metric
-against the simulator's ground truth with the true camera."""
+with no path given, ``lanes_tiny384.pt`` by its path) and find the lanes of a short town drive
+they never saw (the ``corner`` segment, seed 960), scored with the OpenLane metric against the
+simulator's ground truth with the true camera."""
 
 import json
 

@@ -201,12 +201,14 @@ def depth_from_disparity(disp: torch.Tensor) -> torch.Tensor:
     return 1.0 / (lo + (hi - lo) * disp)
 
 
-def metric_depth(depth_net: nn.Module, image: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+def metric_depth(
+    depth_net: nn.Module, image: torch.Tensor, size: tuple[int, int] | None = None
+) -> torch.Tensor:
     """Metres ``(B, 1, H, W)`` for ``image (B, 3, H, W)``, the network run at ``size`` = (W,
-    H), the size it was trained at (its depth cues are the image's scale), and its full-scale
-    depth resized to the image's own size."""
+    H), the size it was trained at (its depth cues are the image's scale; default the image's
+    own), and its full-scale depth resized to the image's own size."""
     H, W = image.shape[-2:]
-    if tuple(size) == (W, H):
+    if size is None or tuple(size) == (W, H):
         return depth_from_disparity(depth_net(image)[0])
     small = nn.functional.interpolate(image, size=(size[1], size[0]), mode="area")
     depth = depth_from_disparity(depth_net(small)[0])

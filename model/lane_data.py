@@ -125,8 +125,7 @@ class LaneDataset(Dataset):
         with torch.no_grad():
             for start in range(0, len(samples), batch):
                 images = torch.stack([_image(s) for s in samples[start : start + batch]])
-                size = depth_size or (images.shape[-1], images.shape[-2])
-                self.depths += list(metric_depth(depth_net, images, size))
+                self.depths += list(metric_depth(depth_net, images, depth_size))
 
     def __len__(self) -> int:
         return len(self.samples)

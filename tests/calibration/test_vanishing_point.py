@@ -44,7 +44,9 @@ def test_a_drawn_road_gives_its_camera_pitch_and_yaw(pitch, yaw):
     vp = vanishing_point(_road(pitch, yaw), K)
     assert vp is not None and vp.segments >= 8
     got = np.degrees(camera_angles(K, vp.u, vp.v))
-    assert got == pytest.approx([pitch, yaw], abs=0.25)  # a level guess is 2-4 deg off
+    assert got == pytest.approx([pitch, yaw], abs=0.25)
+    level = np.degrees(camera_angles(K, K[0, 2], K[1, 2]))  # the guess without the image
+    assert abs(got[0] - pitch) < 0.2 * abs(level[0] - pitch)
 
 
 def test_frames_that_fix_no_point_give_none():

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim.distractors import shade_distractors, shade_sidewalk
 from sim.markings import Markings
 from sim.mesh import Material
 from sim.noise import value_noise
@@ -46,6 +47,8 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
                 np.mod(sr + 0.5 * lk.joint_spacing, lk.joint_spacing) - 0.5 * lk.joint_spacing
             )
             shade = shade - 0.45 * np.clip((0.02 - d) / np.maximum(fp_s[road], 1e-3) + 0.5, 0, 1)
+        if lk.distractors:
+            shade = shade * shade_distractors(lk.distractors, sr, tr, fp_across[road], fp_s[road])
         col = base * shade[:, None]
         paint_cov, yellow = markings.coverage(sr, tr, fp_across[road], fp_s[road])
         worn = 1.0 - lk.wear * np.clip(fine[road] * 4.0 + 0.5, 0.0, 1.0)
@@ -66,7 +69,14 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         mix = np.clip(coarse[verge] * 3.0 + 0.5, 0.0, 1.0)[:, None]
         col = lk.verge + (lk.verge_dry - lk.verge) * mix
         detail = lk.fine.sample(s[verge] * 0.37, t[verge] * 0.37, fp[verge] * 0.37)
-        colour[verge] = col * (1.0 + 1.4 * detail + 0.6 * fine[verge])[:, None]
+        col = col * (1.0 + 1.4 * detail + 0.6 * fine[verge])[:, None]
+        if lk.sidewalk.width > 0:
+            beyond = np.abs(t[verge]) - (sec.edge_t + sec.curb_width)
+            on, grey = shade_sidewalk(lk.sidewalk, s[verge], beyond, fp_across[verge])
+            tint = lk.curb / float(lk.curb.mean())
+            walk = grey[:, None] * tint * (1.0 + 0.5 * fine[verge])[:, None]
+            col[on] = walk[on]
+        colour[verge] = col
     if lk.shadow_cover > 0:
         colour *= 1.0 - 0.5 * shadow(lk.shadow_cover, lk.shadow_scale, s, t, world.seed)[:, None]
     return colour, label

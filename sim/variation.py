@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from sim.cross_section import CrossSection
+from sim.distractors import draw_distractors
 from sim.mesh import Material, Mesh, box, concatenate
 from sim.road import Centreline
 from sim.terrain import Terrain
@@ -83,6 +84,14 @@ def varied_looks(looks, v: WorldVariation):
         shadow_cover=v.shadow_cover,
         shadow_scale=v.shadow_scale_m,
     )
+
+
+def varied_distractors(looks, section: CrossSection, seed: int):
+    """``looks`` with a world's hard negatives (``sim.distractors``), from their own stream."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0xD157]))
+    lane_t = np.array([ln.t for ln in section.lines()])
+    distractors, walk = draw_distractors(rng, lane_t, section.edge_t)
+    return replace(looks, distractors=distractors, sidewalk=walk)
 
 
 def guardrails(

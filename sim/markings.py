@@ -7,6 +7,26 @@ import numpy as np
 from sim.cross_section import CrossSection, LaneLine
 
 
+def band_coverage(distance: np.ndarray, half_width: float, footprint: np.ndarray) -> np.ndarray:
+    """How much of a pixel (``footprint`` metres wide) at ``distance`` from a band's centre
+    lies on the band of half-width ``half_width``: the band box-filtered, in [0, 1]."""
+    return np.clip((half_width - distance) / footprint + 0.5, 0.0, 1.0)
+
+
+def dash_coverage(u: np.ndarray, dash: float, period: float, footprint_s: np.ndarray):
+    """How much of a pixel's length along the road lies on a dash, in [0, 1]; ``u`` is the
+    station within the pattern's period, its dashes ``dash`` long from u = 0."""
+    # Signed distance to the nearest dash end: positive inside a dash.
+    inside = np.where(u <= dash, np.minimum(u, dash - u), -np.minimum(u - dash, period - u))
+    return np.clip(inside / np.maximum(footprint_s, 1e-3) + 0.5, 0.0, 1.0)
+
+
+def joint_coverage(s: np.ndarray, spacing: float, half_width: float, footprint_s: np.ndarray):
+    """Coverage of transverse joints (a pavement's, a sidewalk's) every ``spacing`` metres."""
+    d = np.abs(np.mod(s + 0.5 * spacing, spacing) - 0.5 * spacing)
+    return band_coverage(d, half_width, np.maximum(footprint_s, 1e-3))
+
+
 class Markings:
     def __init__(self, section: CrossSection, seed: int):
         self.section = section
@@ -46,7 +66,7 @@ class Markings:
             dash = self._dash_coverage(line, s[near], footprint_s[near]) if line.dashed else None
             for stripe in line.stripes:
                 d = np.abs(tn - (line.t + stripe.offset))
-                across = np.clip((self.half_width - d) / fn + 0.5, 0.0, 1.0)
+                across = band_coverage(d, self.half_width, fn)
                 c = np.maximum(c, across * dash if stripe.dashed else across)
             cov[near] = np.maximum(cov[near], c)
             if line.yellow:
@@ -54,11 +74,6 @@ class Markings:
         return cov, yellow
 
     def _dash_coverage(self, line: LaneLine, s: np.ndarray, footprint_s: np.ndarray):
-        """How much of a pixel's length along the road lies on a dash, in [0, 1]."""
-        dash = self.section.dash_length
+        """How much of a pixel's length along the road lies on one of the line's dashes."""
         u = np.mod(s - self.phase[line.line_id], self.period)
-        # Signed distance to the nearest dash end: positive inside a dash.
-        inside = np.where(
-            u <= dash, np.minimum(u, dash - u), -np.minimum(u - dash, self.period - u)
-        )
-        return np.clip(inside / np.maximum(footprint_s, 1e-3) + 0.5, 0.0, 1.0)
+        return dash_coverage(u, self.section.dash_length, self.period, footprint_s)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim.distractors import shade_distractors, shade_sidewalk
-from sim.markings import Markings
+from sim.markings import Markings, joint_coverage
 from sim.mesh import Material
 from sim.noise import value_noise
 from sim.world import World
@@ -43,10 +43,7 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         patch = np.clip((coarse[road] - 0.12) * 6.0, 0.0, 1.0) * 0.25
         shade = 1.0 + 0.9 * fine[road] + tracks - oil - patch
         if lk.joint_spacing > 0:  # concrete slabs: a dark sealed joint every few metres
-            d = np.abs(
-                np.mod(sr + 0.5 * lk.joint_spacing, lk.joint_spacing) - 0.5 * lk.joint_spacing
-            )
-            shade = shade - 0.45 * np.clip((0.02 - d) / np.maximum(fp_s[road], 1e-3) + 0.5, 0, 1)
+            shade = shade - 0.45 * joint_coverage(sr, lk.joint_spacing, 0.02, fp_s[road])
         if lk.distractors:
             shade = shade * shade_distractors(lk.distractors, sr, tr, fp_across[road], fp_s[road])
         col = base * shade[:, None]
@@ -72,7 +69,7 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         col = col * (1.0 + 1.4 * detail + 0.6 * fine[verge])[:, None]
         if lk.sidewalk.width > 0:
             beyond = np.abs(t[verge]) - (sec.edge_t + sec.curb_width)
-            on, grey = shade_sidewalk(lk.sidewalk, s[verge], beyond, fp_across[verge])
+            on, grey = shade_sidewalk(lk.sidewalk, s[verge], beyond, fp_across[verge], fp_s[verge])
             tint = lk.curb / float(lk.curb.mean())
             walk = grey[:, None] * tint * (1.0 + 0.5 * fine[verge])[:, None]
             col[on] = walk[on]

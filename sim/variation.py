@@ -89,18 +89,21 @@ def varied_looks(looks, v: WorldVariation):
 def varied_distractors(looks, section: CrossSection, seed: int):
     """``looks`` with a world's hard negatives (``sim.distractors``), from their own stream."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xD157]))
-    lane_t = np.array([ln.t for ln in section.lines()])
-    distractors, walk = draw_distractors(rng, lane_t, section.edge_t)
+    distractors, walk = draw_distractors(rng, section)
     return replace(looks, distractors=distractors, sidewalk=walk)
 
 
 def guardrails(
-    v: WorldVariation, centreline: Centreline, section: CrossSection, terrain: Terrain
+    v: WorldVariation,
+    centreline: Centreline,
+    section: CrossSection,
+    terrain: Terrain,
+    sidewalk_m: float = 0.0,
 ) -> tuple[Mesh, np.ndarray]:
-    """Guardrail (or concrete wall) meshes along the chosen sides, just outside the kerb, and
-    the station of each triangle."""
+    """Guardrail (or concrete wall) meshes along the chosen sides, just outside the kerb (and
+    the sidewalk, ``sidewalk_m`` wide), and the station of each triangle."""
     parts, stations = [], []
-    t_off = section.edge_t + section.curb_width + 0.6
+    t_off = section.edge_t + section.curb_width + sidewalk_m + 0.6
     step = GUARDRAIL_SEGMENT_M
     for side in v.guardrail_sides:
         for s in np.arange(20.0 + 0.5 * step, centreline.length - 20.0, step):

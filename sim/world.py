@@ -11,7 +11,7 @@ import numpy as np
 
 from geometry.geodesy import LocalENU
 from sim.cross_section import CrossSection
-from sim.distractors import NO_SIDEWALK, Sidewalk
+from sim.distractors import NO_SIDEWALK, Distractor, Sidewalk
 from sim.mesh import Mesh, concatenate
 from sim.presets import PRESETS, Preset
 from sim.road import Centreline, generate_centreline
@@ -48,7 +48,7 @@ class Looks:
     joint_spacing: float = 0.0  # m between a concrete pavement's joints; 0: asphalt
     shadow_cover: float = 0.0  # fraction of the road in tree or building shadow
     shadow_scale: float = 6.0  # m, the shadows' size along the road
-    distractors: tuple = ()  # sim.distractors.Distractor: cracks, seams, ghost paint, repairs
+    distractors: tuple[Distractor, ...] = ()  # cracks, seams, ghost paint, repair strips
     sidewalk: Sidewalk = NO_SIDEWALK  # a pavement beyond the kerb
 
 
@@ -121,7 +121,7 @@ def generate_world(seed: int, preset: str = "rural", varied: bool = False) -> Wo
         v = draw_variation(seed)
         section, looks = varied_section(section, v), varied_looks(looks, v)
         looks = varied_distractors(looks, section, seed)
-        rails, rail_station = guardrails(v, centreline, section, terrain)
+        rails, rail_station = guardrails(v, centreline, section, terrain, looks.sidewalk.width)
         scenery = concatenate([scenery, rails])
         scenery_station = np.concatenate([scenery_station, rail_station])
     return World(

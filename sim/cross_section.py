@@ -80,6 +80,11 @@ class CrossSection:
         """Offset of the asphalt edge (the curb's face) from the centreline."""
         return self.lanes_per_direction * self.lane_width + self.shoulder_width
 
+    @property
+    def verge_t(self) -> float:
+        """Offset where the verge begins: the kerb's outer edge."""
+        return self.edge_t + self.curb_width
+
     def lines(self) -> list[LaneLine]:
         """All lines, ordered from the left road edge (t > 0) to the right one."""
         n, w = self.lanes_per_direction, self.lane_width

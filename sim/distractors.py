@@ -55,18 +55,14 @@ _WIDTHS = {Kind.CRACK: (0.03, 0.10), Kind.SEAM: (0.01, 0.05), Kind.GHOST: (0.10,
            Kind.REPAIR: (0.3, 1.2)}  # fmt: skip
 
 
-def _paint_t(section: CrossSection) -> np.ndarray:
-    """Offsets of every painted stripe's centre."""
-    return np.array([ln.t + st.offset for ln in section.lines() for st in ln.stripes])
-
-
 def draw_distractors(
     rng: np.random.Generator, section: CrossSection
 ) -> tuple[tuple[Distractor, ...], Sidewalk]:
     """One to five distractors on the asphalt of ``section``, each at least ``CLEARANCE_M``
     from every stripe's paint (meander and widths included), and a sidewalk (half of worlds)."""
-    paint = _paint_t(section)
-    lines = np.array([ln.t for ln in section.lines()])
+    all_lines = section.lines()
+    paint = np.array([ln.t + st.offset for ln in all_lines for st in ln.stripes])  # centres
+    lines = np.array([ln.t for ln in all_lines])
     edge = section.edge_t
     out: list[Distractor] = []
     n = int(rng.integers(1, 6))

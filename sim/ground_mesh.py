@@ -44,7 +44,7 @@ def ground_mesh(world: World, s_camera: float, direction: int) -> Mesh:
     column = np.where(
         t_mid < sec.edge_t,
         Material.ASPHALT,
-        np.where(t_mid < sec.edge_t + sec.curb_width, Material.CURB, Material.VERGE),
+        np.where(t_mid < sec.verge_t, Material.CURB, Material.VERGE),
     ).astype(np.uint8)
     material = np.tile(np.broadcast_to(column, (ns - 1, nt - 1)).ravel(), 2)
     colour = np.zeros((len(triangles), 3), np.float32)

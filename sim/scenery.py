@@ -67,7 +67,7 @@ def generate_scenery(
 ) -> tuple[Mesh, np.ndarray]:
     """The scenery mesh and, per triangle, the station (m) of the object it belongs to."""
     placer = _Placer(centreline, terrain, limits)
-    e = section.edge_t + section.curb_width
+    e = section.verge_t
     parts: list[Mesh] = []
     stations: list[float] = []  # the station each part stands at
     length = centreline.length

@@ -68,7 +68,7 @@ def shade_ground(world: World, markings: Markings, material, s, t, fp_across, fp
         detail = lk.fine.sample(s[verge] * 0.37, t[verge] * 0.37, fp[verge] * 0.37)
         col = col * (1.0 + 1.4 * detail + 0.6 * fine[verge])[:, None]
         if lk.sidewalk.width > 0:
-            beyond = np.abs(t[verge]) - (sec.edge_t + sec.curb_width)
+            beyond = np.abs(t[verge]) - sec.verge_t
             on, grey = shade_sidewalk(lk.sidewalk, s[verge], beyond, fp_across[verge], fp_s[verge])
             tint = lk.curb / float(lk.curb.mean())
             walk = grey[:, None] * tint * (1.0 + 0.5 * fine[verge])[:, None]

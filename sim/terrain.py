@@ -40,7 +40,7 @@ class Terrain:
         ramp = np.clip(far / 15.0, 0.0, 1.0)
         rolling = self.relief * ramp * fbm(s, t, self.seed, 60.0, 3)
         verge = curb_top + ditch + slope + rolling
-        return np.where(a <= sec.edge_t + sec.curb_width, road, verge)
+        return np.where(a <= sec.verge_t, road, verge)
 
 
 def inner_limits(centreline: Centreline, window: float = 40.0) -> np.ndarray:

@@ -103,7 +103,7 @@ def guardrails(
     """Guardrail (or concrete wall) meshes along the chosen sides, just outside the kerb (and
     the sidewalk, ``sidewalk_m`` wide), and the station of each triangle."""
     parts, stations = [], []
-    t_off = section.edge_t + section.curb_width + sidewalk_m + 0.6
+    t_off = section.verge_t + sidewalk_m + 0.6
     step = GUARDRAIL_SEGMENT_M
     for side in v.guardrail_sides:
         for s in np.arange(20.0 + 0.5 * step, centreline.length - 20.0, step):

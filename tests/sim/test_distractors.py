@@ -84,7 +84,7 @@ def test_shading_paves_the_band_beyond_the_kerb_and_leaves_the_label():
     crack = Distractor(Kind.CRACK, 0.5 * sec.lane_width, 0.08, -0.7, 0.0, 20.0, 0.0, None)
     dirty = replace(world, looks=replace(world.looks, distractors=(crack,), sidewalk=walk))
     markings = Markings(sec, world.seed)
-    kerb = sec.edge_t + sec.curb_width
+    kerb = sec.verge_t
     t = np.r_[np.linspace(-sec.edge_t + 0.1, sec.edge_t - 0.1, 4000), kerb + 1.0, kerb + 2.5]
     s = np.full(t.shape, 50.3)  # between two of the sidewalk's joints
     material = np.where(np.abs(t) > kerb, Material.VERGE, Material.ASPHALT).astype(np.uint8)
